@@ -20,8 +20,8 @@ import sys
 import tempfile
 import time
 
-from sim.campaign import CampaignConfig, run_campaign
-from sim.case import fly_case, reference_case
+from marsbrake.sim.campaign import CampaignConfig, run_campaign
+from marsbrake.sim.case import fly_case, reference_case
 
 _FIRST_CALL = ("import time; t0 = time.perf_counter(); from sim.campaign import CampaignConfig; "
                "from sim.case import fly_case; t1 = time.perf_counter(); "

@@ -6,9 +6,9 @@ Run: .venv/bin/python benchmarks/landing.py   (median of several landings)
 import statistics
 import time
 
-from dynamics import Plant, load_vehicle
-from sim.closed_loop import fly
-from sim.scenario import load_scenario
+from marsbrake.dynamics import Plant, load_vehicle
+from marsbrake.sim.closed_loop import fly
+from marsbrake.sim.scenario import load_scenario
 
 
 def main():

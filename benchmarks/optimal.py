@@ -15,10 +15,10 @@ import statistics
 import time
 import warnings
 
-from tuning.convex import ConvexLanding, solve_convex
-from tuning.ipopt_3dof import Ipopt3Dof, analytic_guess, convex_guess, solve_3dof
-from tuning.ipopt_6dof import Ipopt6Dof
-from tuning.problem import load_problem
+from marsbrake.tuning.convex import ConvexLanding, solve_convex
+from marsbrake.tuning.ipopt_3dof import Ipopt3Dof, analytic_guess, convex_guess, solve_3dof
+from marsbrake.tuning.ipopt_6dof import Ipopt6Dof
+from marsbrake.tuning.problem import load_problem
 
 
 def median_time(fn, repeats):

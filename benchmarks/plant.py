@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from dynamics import Plant, initial_state, layout, load_vehicle
+from marsbrake.dynamics import Plant, initial_state, layout, load_vehicle
 
 
 def steps_per_s(plant, n, steps, repeats=5, dt=0.005):

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-import tomlio
-from tomlio import ConfigError, nonnegative, positive
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError, nonnegative, positive
 
 G0_M_S2 = 9.80665
 """[m/s^2] standard gravity, the Isp reference (exhaust velocity = Isp * g0)."""

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-import tomlio
-from tomlio import ConfigError, nonnegative, positive
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError, nonnegative, positive
 
 from . import layout as L
 from .frames import dcm_from_quat, rotate

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tomlio import ConfigError
+from marsbrake.tomlio import ConfigError
 
 
 @dataclass(frozen=True)

@@ -13,10 +13,11 @@ angles are positive for a positive torque about their body axis (TCC1 about Z_b,
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
-import tomlio
-from tomlio import ConfigError, nonnegative, positive
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError, nonnegative, positive
 
 
 @dataclass(frozen=True)
@@ -197,10 +198,14 @@ class GainSet:
         tomlio.dump(self, path, header)
 
 
-GAINS_DIR = Path(__file__).resolve().parents[1] / "results" / "gains"
-PAPER_GAINS = GAINS_DIR / "paper.toml"
+def gains_dir() -> Path:
+    """The committed gain sets (``results/gains/`` of the repository), shipped as package data."""
+    return Path(str(resources.files("marsbrake.gains")))
+
+
+PAPER_GAINS = "paper.toml"
 
 
 def load_gains(path: str | Path | None = None) -> GainSet:
     """Load a gain-set file (``results/gains/paper.toml`` when ``path`` is None)."""
-    return tomlio.load(GainSet, PAPER_GAINS if path is None else path)
+    return tomlio.load(GainSet, gains_dir() / PAPER_GAINS if path is None else path)

@@ -54,8 +54,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import tomlio
-from tomlio import ConfigError, nonnegative, positive
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError, nonnegative, positive
 
 from .dvdm_geometry import solve_fix
 

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from tomlio import atomic_write_text
+from marsbrake.tomlio import atomic_write_text
 
 COLUMNS = (
     "t_s", "ip", "h_nav_m", "Vr_nav_m_s", "Vx_nav_m_s", "Vy_nav_m_s",

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from tomlio import ConfigError, from_dict
+from marsbrake.tomlio import ConfigError, from_dict
 
 from .campaign_exec import (
     DaskBackend,
@@ -47,8 +47,8 @@ from .outcome import CaseOutcome, TouchdownLimits
 from .statistics import CampaignStatistics, summarize
 
 CaseFunction = Callable[["CampaignConfig", int], CaseOutcome]
-DEFAULT_CASE_FUNCTION = "sim.case:fly_case"
-SELFTEST_CASE_FUNCTION = "sim.campaign_selftest:selftest_case"
+DEFAULT_CASE_FUNCTION = "marsbrake.sim.case:fly_case"
+SELFTEST_CASE_FUNCTION = "marsbrake.sim.campaign_selftest:selftest_case"
 
 
 @dataclass(frozen=True)

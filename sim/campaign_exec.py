@@ -20,7 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-from tomlio import ConfigError
+from marsbrake.tomlio import ConfigError
 
 from .outcome import CaseOutcome
 

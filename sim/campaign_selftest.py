@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-from dynamics import load_vehicle
-from sim.campaign import CampaignConfig, case_generators
-from sim.faults import FaultDraw, draw_faults
-from sim.outcome import CaseOutcome, make_outcome
+from marsbrake.dynamics import load_vehicle
+from marsbrake.sim.campaign import CampaignConfig, case_generators
+from marsbrake.sim.faults import FaultDraw, draw_faults
+from marsbrake.sim.outcome import CaseOutcome, make_outcome
 
 DT_S = 0.02
 T_MAX_S = 120.0

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import scipy
 
-from tomlio import ConfigError, atomic_write_text
+from marsbrake.tomlio import ConfigError, atomic_write_text
 
 from .outcome import CSV_FIELDS, CaseOutcome
 

@@ -25,10 +25,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from dynamics import Plant, layout, load_vehicle
-from dynamics.sensors import SensorParams, load_sensors
-from dynamics.terrain import Terrain
-from gnc.gains import GainSet, load_gains
+from marsbrake.dynamics import Plant, layout, load_vehicle
+from marsbrake.dynamics.sensors import SensorParams, load_sensors
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.gnc.gains import GainSet, load_gains
 
 from .campaign import CampaignConfig, case_generators
 from .closed_loop import LandingResult, NonFiniteStateError, fly

@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynamics import Plant, VehicleParams, layout, load_vehicle
-from dynamics.frames import dcm_from_quat, quat_from_axis_angle, quat_multiply, tilted_attitude
-from dynamics.sensors import Dvdm, Imu, SensorParams, TouchSensors, load_sensors
-from dynamics.terrain import Terrain
-from gnc.gains import GainSet, load_gains
-from gnc.navigation import NavigationConfig
-from gnc.onboard import OnboardSoftware
-from gnc.telemetry import Telemetry
+from marsbrake.dynamics import Plant, VehicleParams, layout, load_vehicle
+from marsbrake.dynamics.frames import dcm_from_quat, quat_from_axis_angle, quat_multiply, tilted_attitude
+from marsbrake.dynamics.sensors import Dvdm, Imu, SensorParams, TouchSensors, load_sensors
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.gnc.navigation import NavigationConfig
+from marsbrake.gnc.onboard import OnboardSoftware
+from marsbrake.gnc.telemetry import Telemetry
 
 from .faults import FaultDraw
 from .outcome import LimitChecks, TouchdownLimits, judge

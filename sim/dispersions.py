@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtri
 
-from tomlio import ConfigError, file_key, read_table
+from marsbrake.tomlio import ConfigError, file_key, read_table
 
 DEFAULT_DISPERSIONS = Path(__file__).parent / "data" / "dispersions.toml"
 

@@ -11,6 +11,7 @@ readable reference. Everything is packed from plain arrays by :func:`pack_case`.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import math
 import sys
 import time
@@ -20,9 +21,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from dynamics import Plant, VehicleParams, layout
-from dynamics.plant import _rhs, _rk4_inplace
-from dynamics.sensor_kernels import (
+from marsbrake.dynamics import Plant, VehicleParams, layout
+from marsbrake.dynamics.plant import _rhs, _rk4_inplace
+from marsbrake.dynamics.sensor_kernels import (
     I_RATE_LIM,
     dvdm_measure,
     foot_heights,
@@ -32,14 +33,14 @@ from dynamics.sensor_kernels import (
     pack_feet,
     pack_imu,
 )
-from dynamics.sensors import Dvdm, Imu, SensorParams, TouchSensors
-from dynamics.terrain import Terrain
-from gnc.gains import GainSet
-from gnc.kernels.control import K_SIZE as _K_SIZE
-from gnc.kernels.control import U_MODE_T, new_upr
-from gnc.kernels.gains_array import LAYOUT_ID, pack_gains
-from gnc.kernels.navigation import N_H, N_V, pack_navigation
-from gnc.kernels.onboard import (
+from marsbrake.dynamics.sensors import Dvdm, Imu, SensorParams, TouchSensors
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.gnc.gains import GainSet
+from marsbrake.gnc.kernels.control import K_SIZE as _K_SIZE
+from marsbrake.gnc.kernels.control import U_MODE_T, new_upr
+from marsbrake.gnc.kernels.gains_array import LAYOUT_ID, pack_gains
+from marsbrake.gnc.kernels.navigation import N_H, N_V, pack_navigation
+from marsbrake.gnc.kernels.onboard import (
     M_ENGINE_ON,
     M_LTE,
     M_SEPARATE,
@@ -51,7 +52,7 @@ from gnc.kernels.onboard import (
     O_SIZE,
     onboard_cycle,
 )
-from gnc.navigation import Navigation, NavigationConfig
+from marsbrake.gnc.navigation import Navigation, NavigationConfig
 
 from .closed_loop import (
     CONTROL_CYCLE_S,
@@ -361,19 +362,13 @@ def _guard_cache() -> None:
     sources of the whole kernel tree (and the gain layout and Table 1 they freeze) are hashed
     into a stamp beside the cache; on a mismatch every kernel's cache is emptied.
     """
-    import dynamics.plant
-    import dynamics.sensor_kernels
-    import gnc.gains
-    import gnc.kernels.control
-    import gnc.kernels.gains_array
-    import gnc.kernels.navigation
-    import gnc.kernels.onboard
-    import gnc.lte_table
     if not hasattr(_fly, "_cache"):  # NUMBA_DISABLE_JIT: nothing compiled, nothing cached
         return
-    modules = (dynamics.plant, dynamics.sensor_kernels, gnc.gains, gnc.lte_table,
-               gnc.kernels.gains_array, gnc.kernels.navigation, gnc.kernels.control,
-               gnc.kernels.onboard, sys.modules[__name__])
+    names = ("dynamics.plant", "dynamics.sensor_kernels", "gnc.gains", "gnc.lte_table",
+             "gnc.kernels.gains_array", "gnc.kernels.navigation", "gnc.kernels.control",
+             "gnc.kernels.onboard")
+    modules = (*(importlib.import_module(f"marsbrake.{n}") for n in names),
+               sys.modules[__name__])
     digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in modules)).hexdigest()
     stamp = Path(_fly._cache._cache_path) / "fast_loop.kernel-sources.sha256"
     try:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tomlio import ConfigError
+from marsbrake.tomlio import ConfigError
 
 FAULTS: dict[str, str] = {
     "dvdm-outage": "random DVDM beam outages (1-3 windows of 0.2-2 s in the first 20 s)",

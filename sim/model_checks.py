@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynamics import Plant, VehicleParams, initial_state, layout
-from gnc import TABLE1
+from marsbrake.dynamics import Plant, VehicleParams, initial_state, layout
+from marsbrake.gnc import TABLE1
 
 
 @dataclass(frozen=True)

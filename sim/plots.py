@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dynamics import layout  # noqa: E402
-from dynamics.frames import tilt_rad  # noqa: E402
+from marsbrake.dynamics import layout  # noqa: E402
+from marsbrake.dynamics.frames import tilt_rad  # noqa: E402
 
 from .closed_loop import LandingResult  # noqa: E402
 

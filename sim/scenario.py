@@ -10,8 +10,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import tomlio
-from tomlio import ConfigError, nonnegative, positive
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError, nonnegative, positive
 
 SCENARIO_DIR = Path(__file__).parent / "data" / "scenarios"
 Vec3 = tuple[float, float, float]

@@ -10,15 +10,15 @@ import argparse
 import importlib
 import sys
 
-from studies.errors import UsageError
-from tomlio import ConfigError
+from marsbrake.studies.errors import UsageError
+from marsbrake.tomlio import ConfigError
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int
 COMMANDS = {
-    "model": "studies.cmd_model",
-    "optimal": "studies.cmd_optimal",
-    "simulate": "studies.cmd_simulate",
-    "montecarlo": "studies.cmd_montecarlo",
+    "model": "marsbrake.studies.cmd_model",
+    "optimal": "marsbrake.studies.cmd_optimal",
+    "simulate": "marsbrake.studies.cmd_simulate",
+    "montecarlo": "marsbrake.studies.cmd_montecarlo",
 }
 
 

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from dynamics import load_vehicle
-from sim.model_checks import run_checks
+from marsbrake.dynamics import load_vehicle
+from marsbrake.sim.model_checks import run_checks
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from sim.campaign import (
+from marsbrake.sim.campaign import (
     DEFAULT_CASE_FUNCTION,
     SELFTEST_CASE_FUNCTION,
     CampaignConfig,
@@ -16,10 +16,10 @@ from sim.campaign import (
     resolve_case_function,
     run_campaign,
 )
-from sim.dispersions import load_dispersions
-from sim.faults import parse_faults
-from studies.errors import UsageError
-from tomlio import atomic_write_text
+from marsbrake.sim.dispersions import load_dispersions
+from marsbrake.sim.faults import parse_faults
+from marsbrake.studies.errors import UsageError
+from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
 # options that define a campaign: a resumed campaign takes them from its run directory
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         atomic_write_text(args.json, json.dumps(result.to_json(), indent=2) + "\n")
     if args.plot:
-        from sim.campaign_plots import plot_campaign  # matplotlib only when asked
+        from marsbrake.sim.campaign_plots import plot_campaign  # matplotlib only when asked
 
         plot_campaign(result.outcomes, config.limits, args.plot)
     sys.stdout.flush()

@@ -6,11 +6,11 @@ import argparse
 import json
 import math
 
-import tomlio
-from tuning.convex import solve_convex
-from tuning.ipopt_3dof import solve_3dof
-from tuning.ipopt_6dof import solve_6dof
-from tuning.problem import DescentProblem, load_problem
+from marsbrake import tomlio
+from marsbrake.tuning.convex import solve_convex
+from marsbrake.tuning.ipopt_3dof import solve_3dof
+from marsbrake.tuning.ipopt_6dof import solve_6dof
+from marsbrake.tuning.problem import DescentProblem, load_problem
 
 EXIT_NO_SOLUTION = 3
 
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"fuel vs convex bound: {out['fuel_vs_bound_percent']:+.3f} %")
     _write(args, out)
     if args.plot:
-        from tuning.plotting import plot_reference
+        from marsbrake.tuning.plotting import plot_reference
 
         plot_reference(ref, args.plot)
     return 0

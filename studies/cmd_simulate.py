@@ -6,11 +6,11 @@ import argparse
 import json
 import sys
 
-from gnc.gains import load_gains
-from sim.closed_loop import NonFiniteStateError, fly
-from sim.scenario import load_scenario
-from studies.errors import UsageError
-from tomlio import atomic_write_text
+from marsbrake.gnc.gains import load_gains
+from marsbrake.sim.closed_loop import NonFiniteStateError, fly
+from marsbrake.sim.scenario import load_scenario
+from marsbrake.studies.errors import UsageError
+from marsbrake.tomlio import atomic_write_text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,8 +57,8 @@ def format_report(name: str, report) -> str:
 
 def _replay(run_dir: str, case_id: str):
     """Fly one recorded case of a campaign again (its config, seed and case id)."""
-    from sim.campaign import load_case
-    from sim.case import fly_case_result
+    from marsbrake.sim.campaign import load_case
+    from marsbrake.sim.case import fly_case_result
 
     try:
         cid = int(case_id)
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     if args.telemetry:
         result.telemetry.write_csv(args.telemetry)
     if args.plot:
-        from sim.plots import plot_landing
+        from marsbrake.sim.plots import plot_landing
 
         plot_landing(result, args.plot, f"{scenario.name}, gains {gains.name}")
     return 0 if result.report.success else 1

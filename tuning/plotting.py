@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynamics import layout, tilt_rad
+from marsbrake.dynamics import layout, tilt_rad
 
 from .ipopt_3dof import ReferenceSolution
 

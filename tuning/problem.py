@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-import tomlio
-from dynamics import G0_M_S2, VehicleParams, load_vehicle
-from gnc.gains import load_gains
-from tomlio import ConfigError, nonnegative, positive, unit_interval
+from marsbrake import tomlio
+from marsbrake.dynamics import G0_M_S2, VehicleParams, load_vehicle
+from marsbrake.gnc.gains import load_gains
+from marsbrake.tomlio import ConfigError, nonnegative, positive, unit_interval
 
 V_CPC_DEFAULT_M_S = load_gains().vertical.v_cpc_m_s
 """[m/s] default touchdown vertical speed (down): V_cpc, the final-segment contact speed of the

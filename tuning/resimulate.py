@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from dynamics import Plant, layout, point_mass_3dof
+from marsbrake.dynamics import Plant, layout, point_mass_3dof
 
 from .ipopt_3dof import ReferenceSolution
 from .ipopt_6dof import full_input

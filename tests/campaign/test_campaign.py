@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from campaign_case_functions import dying_case, raising_case
 
-from sim.campaign import (
+from marsbrake.sim.campaign import (
     SELFTEST_CASE_FUNCTION,
     CampaignConfig,
     case_generators,
@@ -23,9 +23,9 @@ from sim.campaign import (
     load_case,
     run_campaign,
 )
-from sim.campaign_selftest import selftest_case
-from sim.statistics import outcome_sha256
-from studies.cli import main
+from marsbrake.sim.campaign_selftest import selftest_case
+from marsbrake.sim.statistics import outcome_sha256
+from marsbrake.studies.cli import main
 
 HERE = Path(__file__).parent
 REPO = HERE.parents[1]
@@ -120,7 +120,7 @@ KILL_SCRIPT = """
 import functools, sys
 sys.path[:0] = [{here!r}, {repo!r}]
 from campaign_case_functions import slow_case
-from sim.campaign import CampaignConfig, run_campaign
+from marsbrake.sim.campaign import CampaignConfig, run_campaign
 config = CampaignConfig.from_dict({config!r})
 run_campaign(config, functools.partial(slow_case, delay_s=0.05), workers=2,
              run_dir={run_dir!r}, progress=False)

@@ -6,10 +6,10 @@ import re
 import numpy as np
 import pytest
 
-from sim.dispersions import DEFAULT_DISPERSIONS, QUANTITIES, dispersions_from_dict, load_dispersions
-from sim.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
-from studies.cli import main
-from tomlio import ConfigError
+from marsbrake.sim.dispersions import DEFAULT_DISPERSIONS, QUANTITIES, dispersions_from_dict, load_dispersions
+from marsbrake.sim.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
+from marsbrake.studies.cli import main
+from marsbrake.tomlio import ConfigError
 
 EXPECTED = {
     # issue 5 / paper: separation envelope and dispersions of the default file

@@ -8,8 +8,8 @@ import pytest
 from scipy import stats
 from scipy.optimize import brentq
 
-from sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
-from sim.statistics import (
+from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
+from marsbrake.sim.statistics import (
     clopper_pearson_lower,
     failures_by_cause,
     outcome_sha256,

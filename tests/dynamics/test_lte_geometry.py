@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dynamics import load_vehicle
-from gnc import TABLE1
+from marsbrake.dynamics import load_vehicle
+from marsbrake.gnc import TABLE1
 
 EXPECTED = {
     "table1_nonzero_rows": 26,  # paper, Table 1: 27 rows, one of them all zero

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from dynamics import G0_M_S2, Plant, initial_state, layout, load_vehicle
-from dynamics.frames import dcm_from_quat
+from marsbrake.dynamics import G0_M_S2, Plant, initial_state, layout, load_vehicle
+from marsbrake.dynamics.frames import dcm_from_quat
 
 # Expected values and where they come from.
 EXPECTED = {

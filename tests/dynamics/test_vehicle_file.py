@@ -5,9 +5,9 @@ import tomllib
 
 import pytest
 
-import tomlio
-from dynamics import REFERENCE_LANDER, VehicleParams, load_vehicle
-from studies.cli import main
+from marsbrake import tomlio
+from marsbrake.dynamics import REFERENCE_LANDER, VehicleParams, load_vehicle
+from marsbrake.studies.cli import main
 
 # issue 2, "The reference lander"
 EXPECTED = {

@@ -9,14 +9,14 @@ import timeit
 import numpy as np
 import pytest
 
-import tomlio
-from dynamics import Plant, initial_state, load_vehicle, tilted_attitude
-from dynamics import layout as L
-from dynamics.frames import Q_LB_UPRIGHT, dcm_from_quat, quat_from_axis_angle, quat_multiply
-from dynamics.sensors import Dvdm, Imu, load_sensors
-from dynamics.terrain import Terrain
-from gnc import Navigation, NavigationConfig, NavState
-from gnc.dvdm_geometry import solve_beams
+from marsbrake import tomlio
+from marsbrake.dynamics import Plant, initial_state, load_vehicle, tilted_attitude
+from marsbrake.dynamics import layout as L
+from marsbrake.dynamics.frames import Q_LB_UPRIGHT, dcm_from_quat, quat_from_axis_angle, quat_multiply
+from marsbrake.dynamics.sensors import Dvdm, Imu, load_sensors
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.gnc import Navigation, NavigationConfig, NavState
+from marsbrake.gnc.dvdm_geometry import solve_beams
 
 G_M_S2 = 3.711
 EXPECTED = {

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-import tomlio
-from dynamics import layout as L
-from dynamics import load_vehicle
-from dynamics.frames import Q_LB_UPRIGHT, tilted_attitude
-from dynamics.plant import initial_state
-from dynamics.sensors import (
+from marsbrake import tomlio
+from marsbrake.dynamics import layout as L
+from marsbrake.dynamics import load_vehicle
+from marsbrake.dynamics.frames import Q_LB_UPRIGHT, tilted_attitude
+from marsbrake.dynamics.plant import initial_state
+from marsbrake.dynamics.sensors import (
     Dvdm,
     DvdmSample,
     Imu,
@@ -22,7 +22,7 @@ from dynamics.sensors import (
     TouchSensors,
     load_sensors,
 )
-from dynamics.terrain import Terrain
+from marsbrake.dynamics.terrain import Terrain
 
 # expected values and their source (closed forms of the geometry)
 EXPECTED = {

@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dynamics import layout
-from gnc.telemetry import COLUMNS
-from sim.closed_loop import NonFiniteStateError, fly
-from sim.scenario import load_scenario
+from marsbrake.dynamics import layout
+from marsbrake.gnc.telemetry import COLUMNS
+from marsbrake.sim.closed_loop import NonFiniteStateError, fly
+from marsbrake.sim.scenario import load_scenario
 
 # Paper, sec. 3.3 (Figs. 13-17) and the touchdown limits of sec. 3 / DESIGN.md.
 PAPER = {

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from gnc.gains import load_gains
-from sim.closed_loop import fly
-from sim.scenario import load_scenario
+from marsbrake.gnc.gains import load_gains
+from marsbrake.sim.closed_loop import fly
+from marsbrake.sim.scenario import load_scenario
 
 G_M = 3.711
 PHI_MAX = math.radians(20.0)

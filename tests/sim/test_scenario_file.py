@@ -5,9 +5,9 @@ import tomllib
 
 import pytest
 
-import tomlio
-from sim.scenario import SCENARIO_DIR, load_scenario
-from studies.cli import main
+from marsbrake import tomlio
+from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
+from marsbrake.studies.cli import main
 
 EXPECTED = {  # paper sec. 3.3: the worst case at casing separation
     "paper-worst": {"vertical_speed_m_s": 33.0, "horizontal_speed_m_s": 20.0},

@@ -1,8 +1,8 @@
 import pytest
 
-from tuning.convex import solve_convex
-from tuning.ipopt_3dof import solve_3dof
-from tuning.problem import load_problem
+from marsbrake.tuning.convex import solve_convex
+from marsbrake.tuning.ipopt_3dof import solve_3dof
+from marsbrake.tuning.problem import load_problem
 
 
 @pytest.fixture(scope="session")

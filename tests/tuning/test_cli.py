@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from studies.cli import main
-from tuning.convex import solve_convex
-from tuning.problem import load_problem
+from marsbrake.studies.cli import main
+from marsbrake.tuning.convex import solve_convex
+from marsbrake.tuning.problem import load_problem
 
 EXPECTED = {
     "exit_ok": 0, "exit_bad_input": 2, "exit_no_solution": 3,
@@ -101,7 +101,7 @@ def test_engine_cluster_thrust():
 
 def test_ipopt_not_converged_exit_3_with_its_own_status(tmp_path, monkeypatch, capsys):
     """An IPOPT run that stops early is reported with IPOPT's status, never as a solution."""
-    from tuning import ipopt_3dof
+    from marsbrake.tuning import ipopt_3dof
 
     monkeypatch.setitem(ipopt_3dof.IPOPT_OPTIONS, "ipopt.max_iter", 3)
     out = tmp_path / "o.json"

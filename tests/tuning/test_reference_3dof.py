@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from tuning.convex import solve_convex
-from tuning.ipopt_3dof import solve_3dof
-from tuning.problem import DescentVehicle, Scenario, make_problem
-from tuning.resimulate import resimulate
+from marsbrake.tuning.convex import solve_convex
+from marsbrake.tuning.ipopt_3dof import solve_3dof
+from marsbrake.tuning.problem import DescentVehicle, Scenario, make_problem
+from marsbrake.tuning.resimulate import resimulate
 
 EXPECTED = {
     # issue 4: IPOPT 3-DoF and the convex bound agree within 0.5 % of fuel

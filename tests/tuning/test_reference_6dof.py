@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from dynamics import tilt_rad
-from tuning.ipopt_3dof import solve_3dof
-from tuning.ipopt_6dof import solve_6dof
-from tuning.problem import load_problem
-from tuning.resimulate import resimulate
+from marsbrake.dynamics import tilt_rad
+from marsbrake.tuning.ipopt_3dof import solve_3dof
+from marsbrake.tuning.ipopt_6dof import solve_6dof
+from marsbrake.tuning.problem import load_problem
+from marsbrake.tuning.resimulate import resimulate
 
 EXPECTED = {
     # issue 4: the 6-DoF problem has every 3-DoF constraint and more: fuel >= 3-DoF optimum

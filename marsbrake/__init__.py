@@ -1,0 +1,54 @@
+"""marsbrake: the workbench for the active-braking phase of a Mars soft landing.
+
+The public API, for scripts and notebooks (``import marsbrake as mb``)::
+
+    vehicle = mb.load_vehicle()                  # the reference lander
+    scenario = mb.load_scenario("paper-worst")   # a built-in scenario or a TOML file
+    gains = mb.load_gains()                      # the paper's gain set
+    landing = mb.fly(scenario, gains, vehicle)   # one closed-loop landing
+    print(landing.report.success, landing.report.horizontal_speed_m_s)
+    landing.plot()
+
+The subpackages (``marsbrake.dynamics``, ``marsbrake.gnc``, ``marsbrake.sim``,
+``marsbrake.tuning``, ``marsbrake.studies``) are the layers of ``docs/design.md``. The names
+below are imported on first use, so that ``import marsbrake.gnc`` (the flight software) loads
+neither CasADi nor the simulator.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.2.0"
+
+_API = {
+    "load_vehicle": "marsbrake.dynamics",
+    "load_sensors": "marsbrake.dynamics.sensors",
+    "load_gains": "marsbrake.gnc.gains",
+    "GainSet": "marsbrake.gnc.gains",
+    "load_scenario": "marsbrake.sim.scenario",
+    "Scenario": "marsbrake.sim.scenario",
+    "fly": "marsbrake.sim.flight",
+    "Landing": "marsbrake.sim.flight",
+    "run_campaign": "marsbrake.sim.campaign",
+    "CampaignConfig": "marsbrake.sim.campaign",
+    "optimal": "marsbrake.tuning.reference",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name on first use (PEP 562)."""
+    try:
+        module = _API[name]
+    except KeyError:
+        raise AttributeError(f"module 'marsbrake' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
