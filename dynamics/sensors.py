@@ -4,14 +4,20 @@ Each model turns the true state of the plant into what the onboard computer rece
 errors of the real device. Defaults are in ``dynamics/data/sensors.toml`` (assumptions, each with
 its source noted there); :func:`load_sensors` reads them.
 
-* :class:`Imu`: gyro angle and accelerometer velocity increments over a step, with bias, scale
-  factor, white noise (angle / velocity random walk) and per-axis saturation of the measured
-  rate and specific force. The simulator computes the true increments from the plant (trapezoid
-  of ``w_B`` and ``f_B`` over the step) and may override the rate limit (Schiaparelli fault).
-* :class:`Dvdm`: one beam per poll: slant range along the beam to the ground and Doppler
+* :func:`imu_measure`: gyro angle and accelerometer velocity increments over a step, with bias,
+  scale factor, white noise (angle / velocity random walk) and per-axis saturation of the
+  measured rate and specific force. The flight loop computes the true increments from the plant
+  (trapezoid of ``w_B`` and ``f_B`` over the step) and may override the rate limit (Schiaparelli
+  fault).
+* :func:`dvdm_measure`: one beam per poll: slant range along the beam to the ground and Doppler
   velocity (projection of the ground-relative ``v_L`` on the beam). Loss of lock (NaN, invalid)
   when the beam meets the ground too obliquely, is out of range or misses the ground.
-* :class:`TouchSensors`: two duplicated sensors on each of the four landing supports.
+* :func:`foot_heights`: the four landing supports, each with duplicated touch sensors.
+
+The models are written once, as numba-compilable functions over the packed parameter arrays of
+:func:`pack_imu`, :func:`pack_dvdm` and :func:`pack_feet` (the flight loop compiles them;
+``NUMBA_DISABLE_JIT=1`` runs the same source as plain Python). The noise is given as standard
+normal draws (the flight loop draws them up front), so a measurement is a pure function.
 """
 
 from __future__ import annotations
@@ -20,14 +26,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError, nonnegative, positive
-
-from . import layout as L
-from .frames import dcm_from_quat, rotate
-from .terrain import Terrain
 
 DEFAULT_SENSORS = Path(__file__).parent / "data" / "sensors.toml"
 
@@ -54,99 +57,6 @@ class ImuParams:
     """[-] accelerometer scale-factor error."""
     accel_limit_m_s2: float = positive(400.0)
     """[m/s^2] per-axis accelerometer range."""
-
-
-@dataclass(frozen=True)
-class ImuSample:
-    """One IMU output over a step ``dt``, body axes."""
-
-    dtheta_B: np.ndarray
-    """[rad] (3,) gyro angle increment."""
-    dv_B: np.ndarray
-    """[m/s] (3,) accelerometer velocity increment (specific force integrated over dt)."""
-    saturated: bool
-    """True when any axis hit its measuring range during the step."""
-
-
-class Imu:
-    """IMU truth model.
-
-    Parameters
-    ----------
-    params
-        Error parameters.
-    rng
-        Random generator of this case (one child of the campaign's SeedSequence); None when
-        every :meth:`measure` call is given its ``noise``.
-    gyro_scale_B, accel_scale_B
-        (3,) per-axis scale factors, measured / true; default ``1 + params.*_scale_factor``.
-    """
-
-    def __init__(self, params: ImuParams, rng: np.random.Generator | None = None,
-                 gyro_scale_B=None,
-                 accel_scale_B=None):
-        self.params = params
-        self.rng = rng
-        # per-axis measured/true factors (a dispersed IMU); default the file's common factor
-        self._kw = [1.0 + params.gyro_scale_factor] * 3 if gyro_scale_B is None else [
-            float(c) for c in gyro_scale_B]
-        self._kf = [1.0 + params.accel_scale_factor] * 3 if accel_scale_B is None else [
-            float(c) for c in accel_scale_B]
-        self._gyro_bias = [float(c) for c in params.gyro_bias_B_rad_s]
-        self._accel_bias = [float(c) for c in params.accel_bias_B_m_s2]
-
-    def measure(
-        self,
-        dtheta_true_B,
-        dv_true_B,
-        dt: float,
-        rate_limit_rad_s: float | None = None,
-        noise=None,
-    ) -> ImuSample:
-        """Return the measured increments of one step.
-
-        Parameters
-        ----------
-        dtheta_true_B
-            [rad] (3,) true angle increment (integral of ``w_B`` over the step).
-        dv_true_B
-            [m/s] (3,) true velocity increment (integral of the specific force ``f_B``).
-        dt
-            [s] step length, > 0.
-        rate_limit_rad_s
-            [rad/s] overrides the gyro range for this step (fault hook: a low value makes the
-            gyro saturate, as Schiaparelli's IMU did in 2016). ``None``: the nominal range.
-        noise
-            (6,) standard normal draws of this step (gyro x, y, z, accelerometer x, y, z); the
-            closed loop passes rows of an array drawn up front, so that its compiled twin uses
-            the same numbers. ``None``: six draws from the model's generator.
-
-        Returns
-        -------
-        ImuSample
-            Measured increments and the saturation flag.
-        """
-        p = self.params
-        rate_lim = p.gyro_rate_limit_rad_s if rate_limit_rad_s is None else rate_limit_rad_s
-        # floats, not 3-element arrays: this runs every control cycle of every landing
-        f_lim = p.accel_limit_m_s2
-        w = [float(c) / dt for c in dtheta_true_B]
-        f = [float(c) / dt for c in dv_true_B]
-        saturated = any(abs(c) > rate_lim for c in w) or any(abs(c) > f_lim for c in f)
-        if noise is None:
-            noise = self.rng.standard_normal(6)
-        noise = (np.asarray(noise, dtype=float) / math.sqrt(dt)).tolist()
-        kw, kf = self._kw, self._kf
-        gb, ab = self._gyro_bias, self._accel_bias
-        nw, nf = p.gyro_noise_density_rad_s, p.accel_noise_density_m_s2
-        dtheta, dv = [], []
-        for i in range(3):
-            wi = kw[i] * min(max(w[i], -rate_lim), rate_lim) + gb[i] + nw * noise[i]
-            fi = kf[i] * min(max(f[i], -f_lim), f_lim) + ab[i] + nf * noise[3 + i]
-            # the device's output register saturates too
-            dtheta.append(min(max(wi, -rate_lim), rate_lim) * dt)
-            dv.append(min(max(fi, -f_lim), f_lim) * dt)
-        return ImuSample(np.array(dtheta), np.array(dv), saturated)
 
 
 @dataclass(frozen=True)
@@ -188,90 +98,6 @@ def beam_directions_B(cant_rad: float, azimuths_rad) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class DvdmSample:
-    """One beam's measurement; NaN values and ``valid`` False when the beam has no lock."""
-
-    beam: int
-    """[-] beam index 0, 1, 2."""
-    range_m: float
-    """[m] slant range along the beam to the ground."""
-    velocity_m_s: float
-    """[m/s] projection of the ground-relative velocity on the beam (closing positive)."""
-    valid: bool
-    """Lock flag."""
-
-    @classmethod
-    def invalid(cls, beam: int) -> DvdmSample:
-        """Return a sample without lock (also the fault hook for beam outages)."""
-        return cls(int(beam), math.nan, math.nan, False)
-
-
-class Dvdm:
-    """DVDM truth model.
-
-    Parameters
-    ----------
-    params
-        Beam geometry and errors.
-    rng
-        Random generator of this case.
-    """
-
-    def __init__(self, params: DvdmParams, rng: np.random.Generator | None = None):
-        self.params = params
-        self.rng = rng
-        self.directions_B = params.beam_directions_B
-        self._d_B = [tuple(float(c) for c in row) for row in self.directions_B]
-        self._cos_incidence_min = math.cos(params.incidence_max_rad)
-
-    def beam_L(self, beam: int, x_state) -> np.ndarray:
-        """[-] (3,) direction of ``beam`` in L at the state ``x_state``."""
-        return np.array(rotate(np.asarray(x_state, dtype=float)[L.Q_LB], self._d_B[beam]))
-
-    def measure(self, beam: int, x_state, terrain: Terrain, noise=None) -> DvdmSample:
-        """Measure one beam.
-
-        Parameters
-        ----------
-        beam
-            [-] beam index 0, 1, 2.
-        x_state
-            (18,) true plant state.
-        terrain
-            The ground.
-        noise
-            (2,) standard normal draws (range, velocity) of this poll, from an array drawn up
-            front by the closed loop; ``None``: two draws from the model's generator when the
-            beam has lock.
-
-        Returns
-        -------
-        DvdmSample
-            Range and velocity with noise, or an invalid sample (loss of lock: incidence on the
-            ground beyond ``incidence_max_rad``, range beyond ``range_max_m``, or no ground).
-        """
-        # scalar products written out, in a fixed order (BLAS may sum in another order): the
-        # compiled twin (dynamics/sensor_kernels.py) repeats them bit for bit
-        p = self.params
-        x = [float(c) for c in np.asarray(x_state, dtype=float)]
-        dx, dy, dz = rotate(x[6:10], self._d_B[beam])
-        nx, ny, nz = (float(c) for c in terrain.normal_L)
-        closing = -(dx * nx + dy * ny + dz * nz)
-        if closing < self._cos_incidence_min:
-            return DvdmSample.invalid(beam)
-        above = x[0] * nx + x[1] * ny + x[2] * nz
-        rho = above / closing if above >= 0.0 else math.inf
-        if not (rho <= p.range_max_m):
-            return DvdmSample.invalid(beam)
-        if noise is None:
-            noise = self.rng.standard_normal(2)
-        n0, n1 = float(noise[0]), float(noise[1])
-        range_m = rho + (p.range_noise_m + p.range_noise_fraction * rho) * n0
-        velocity_m_s = (dx * x[3] + dy * x[4] + dz * x[5]) + p.velocity_noise_m_s * n1
-        return DvdmSample(int(beam), range_m, velocity_m_s, True)
-
-
-@dataclass(frozen=True)
 class TouchSensorParams:
     """Landing supports and their duplicated touch sensors."""
 
@@ -281,37 +107,6 @@ class TouchSensorParams:
     """[-] duplicated sensors on each support (paper: each sensor is duplicated)."""
     trigger_height_m: float = nonnegative(0.0)
     """[m] a sensor reads True when its foot is at or below this height above the ground."""
-
-
-class TouchSensors:
-    """Touch-sensor truth model (the sim injects chatter by flipping readings)."""
-
-    def __init__(self, params: TouchSensorParams):
-        self.params = params
-        self.feet_B = np.asarray(params.foot_positions_B_m, dtype=float)
-        self._feet = [tuple(float(c) for c in row) for row in self.feet_B]
-
-    def foot_heights_m(self, x_state, terrain: Terrain) -> np.ndarray:
-        """[m] (4,) vertical height of each foot above the ground."""
-        x = [float(c) for c in np.asarray(x_state, dtype=float)]
-        r = dcm_from_quat(x[6:10])
-        gx, gy = terrain.gradient_L
-        out = np.empty(len(self._feet))
-        for i, (a, b, c) in enumerate(self._feet):  # written out: see Dvdm.measure
-            px = x[0] + (r[0][0] * a + r[0][1] * b + r[0][2] * c)
-            py = x[1] + (r[1][0] * a + r[1][1] * b + r[1][2] * c)
-            pz = x[2] + (r[2][0] * a + r[2][1] * b + r[2][2] * c)
-            out[i] = pz - gx * px - gy * py
-        return out
-
-    def lowest_foot_height_m(self, x_state, terrain: Terrain) -> float:
-        """[m] height of the lowest foot above the ground (contact when <= 0)."""
-        return float(np.min(self.foot_heights_m(x_state, terrain)))
-
-    def state(self, x_state, terrain: Terrain) -> np.ndarray:
-        """Return the (4, n) bool readings: support i, sensor j, True on contact."""
-        touch = self.foot_heights_m(x_state, terrain) <= self.params.trigger_height_m
-        return np.repeat(touch[:, None], self.params.sensors_per_support, axis=1)
 
 
 @dataclass(frozen=True)
@@ -326,3 +121,118 @@ class SensorParams:
 def load_sensors(path: str | Path | None = None) -> SensorParams:
     """Read sensor parameters from TOML (default ``dynamics/data/sensors.toml``)."""
     return tomlio.load(SensorParams, DEFAULT_SENSORS if path is None else path)
+
+
+# IMU parameters: nominal rate limit, accelerometer limit, scale factors, biases, noise densities
+I_RATE_LIM, I_F_LIM, I_KW, I_KF, I_GB, I_AB, I_NW, I_NF = 0, 1, 2, 5, 8, 11, 14, 15
+I_SIZE = 16
+# DVDM parameters: cos of the largest incidence, range limit, noise, beam directions (3, 3)
+V_COS_INC, V_RANGE_MAX, V_RANGE_NOISE, V_RANGE_FRACTION, V_VEL_NOISE, V_D_B = 0, 1, 2, 3, 4, 5
+V_SIZE = 14
+
+
+def pack_imu(params: ImuParams, gyro_scale_B=None, accel_scale_B=None) -> np.ndarray:
+    """Return the (I_SIZE,) IMU parameters.
+
+    ``*_scale_B`` (3,) per-axis factors, measured / true (default ``1 + params.*_scale_factor``
+    on every axis: a dispersed IMU gives its own).
+    """
+    kw = [1.0 + params.gyro_scale_factor] * 3 if gyro_scale_B is None else gyro_scale_B
+    kf = [1.0 + params.accel_scale_factor] * 3 if accel_scale_B is None else accel_scale_B
+    return np.array([params.gyro_rate_limit_rad_s, params.accel_limit_m_s2, *kw, *kf,
+                     *params.gyro_bias_B_rad_s, *params.accel_bias_B_m_s2,
+                     params.gyro_noise_density_rad_s, params.accel_noise_density_m_s2],
+                    dtype=float)
+
+
+def pack_dvdm(params: DvdmParams) -> np.ndarray:
+    """(V_SIZE,) DVDM parameters."""
+    return np.array([math.cos(params.incidence_max_rad), params.range_max_m,
+                     params.range_noise_m, params.range_noise_fraction,
+                     params.velocity_noise_m_s, *np.ravel(params.beam_directions_B)],
+                    dtype=float)
+
+
+def pack_feet(params: TouchSensorParams) -> np.ndarray:
+    """[m] (4, 3) foot positions from the centre of mass, body axes."""
+    return np.array(params.foot_positions_B_m, dtype=float).reshape(4, 3)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def imu_measure(ip, dtheta_true, dv_true, dt, rate_lim, noise, dtheta_out, dv_out):
+    """Measured increments of one step into ``dtheta_out`` [rad], ``dv_out`` [m/s].
+
+    ``dtheta_true``, ``dv_true`` (3,) true increments over ``dt``; ``rate_lim`` [rad/s] the gyro
+    range this step (the fault hook: a low value saturates the gyro, as Schiaparelli's did);
+    ``noise`` (6,) standard normals (gyro x, y, z, accelerometer x, y, z). The device's output
+    register saturates too.
+    """
+    f_lim = ip[I_F_LIM]
+    sq = math.sqrt(dt)
+    for i in range(3):
+        w = dtheta_true[i] / dt
+        f = dv_true[i] / dt
+        wi = (ip[I_KW + i] * min(max(w, -rate_lim), rate_lim) + ip[I_GB + i]
+              + ip[I_NW] * (noise[i] / sq))
+        fi = (ip[I_KF + i] * min(max(f, -f_lim), f_lim) + ip[I_AB + i]
+              + ip[I_NF] * (noise[3 + i] / sq))
+        dtheta_out[i] = min(max(wi, -rate_lim), rate_lim) * dt
+        dv_out[i] = min(max(fi, -f_lim), f_lim) * dt
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def dcm(x):
+    """R_LB of the quaternion ``x[6:10]`` (:func:`dynamics.frames.dcm_from_quat`), row-major."""
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    return ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3), 2 * (q1 * q2 - q0 * q3),
+            2 * (q1 * q3 + q0 * q2), 2 * (q1 * q2 + q0 * q3),
+            (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3), 2 * (q2 * q3 - q0 * q1),
+            2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1),
+            (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def dvdm_measure(vp, beam, x, normal, noise):
+    """Measure one beam of the true state ``x``: returns ``(lock, range_m, velocity_m_s)``.
+
+    ``normal`` (3,) the ground's unit normal in L; ``noise`` (2,) standard normals (range,
+    velocity). No lock (NaN): incidence on the ground beyond ``incidence_max_rad``, range beyond
+    ``range_max_m``, or no ground ahead. Scalar products are written out in a fixed order.
+    """
+    r = dcm(x)
+    a, b, c = vp[V_D_B + 3 * beam], vp[V_D_B + 3 * beam + 1], vp[V_D_B + 3 * beam + 2]
+    dx = r[0] * a + r[1] * b + r[2] * c
+    dy = r[3] * a + r[4] * b + r[5] * c
+    dz = r[6] * a + r[7] * b + r[8] * c
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    closing = -(dx * nx + dy * ny + dz * nz)
+    if closing < vp[V_COS_INC]:
+        return False, math.nan, math.nan
+    above = x[0] * nx + x[1] * ny + x[2] * nz
+    rho = above / closing if above >= 0.0 else math.inf
+    if not (rho <= vp[V_RANGE_MAX]):
+        return False, math.nan, math.nan
+    range_m = rho + (vp[V_RANGE_NOISE] + vp[V_RANGE_FRACTION] * rho) * noise[0]
+    velocity_m_s = (dx * x[3] + dy * x[4] + dz * x[5]) + vp[V_VEL_NOISE] * noise[1]
+    return True, range_m, velocity_m_s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def height(x, gx, gy):
+    """[m] height of the point ``x[0:3]`` above the ground plane of gradient ``gx, gy``."""
+    return x[2] - gx * x[0] - gy * x[1]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def foot_heights(x, feet, gx, gy, out):
+    """[m] vertical height of each foot above the ground into ``out`` (4,); returns the lowest."""
+    r = dcm(x)
+    low = math.inf
+    for i in range(feet.shape[0]):
+        a, b, c = feet[i, 0], feet[i, 1], feet[i, 2]
+        px = x[0] + (r[0] * a + r[1] * b + r[2] * c)
+        py = x[1] + (r[3] * a + r[4] * b + r[5] * c)
+        pz = x[2] + (r[6] * a + r[7] * b + r[8] * c)
+        out[i] = pz - gx * px - gy * py
+        low = min(low, out[i])
+    return low

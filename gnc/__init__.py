@@ -1,11 +1,6 @@
-"""The onboard software (numpy, no CasADi): navigation, guidance, control, telemetry.
+"""The onboard software (no CasADi): navigation, guidance, control, telemetry.
 
-It imports neither ``dynamics`` nor ``sim`` nor CasADi: it is the flight software and must stay
-portable (DESIGN.md; enforced by ``tests/test_import_direction.py``).
+Written once as numba-compilable Python over float arrays (:mod:`gnc.jit`); it imports neither
+``dynamics`` nor ``sim`` nor CasADi: it is the flight software and must stay portable
+(docs/design.md; enforced by ``tests/test_import_direction.py``).
 """
-
-from .lte_table import LTE_TABLE, TABLE1, lte_flags
-from .navigation import Navigation, NavigationConfig, NavState
-
-__all__ = ["LTE_TABLE", "TABLE1", "lte_flags"]
-__all__ += ["NavState", "Navigation", "NavigationConfig"]

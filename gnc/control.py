@@ -4,175 +4,172 @@ Body axes: X_b the thrust axis (roll), Y_b, Z_b the tilt axes. With the chamber 
 reference lander (1, 3 on +-Y_b; 2, 4 on +-Z_b) the TCC1 drive (the paper's Del_PRT(2), chambers
 1 <-> 3) turns the lander about Z_b and TCC2 (Del_PRT(3), chambers 2 <-> 4) about Y_b; the paper's
 own axis letters differ, the laws are the same.
-"""
 
+C_3 (loops closed, ip >= 9): ``F_pr = kvn (Vn_pr - Vn_nav) + kvn_int int(Vn_pr - Vn_nav) dt`` is
+the tilt vector of the thrust axis towards the wanted acceleration (the paper's
+``F_y = -S_vy (V_x - Vnx_pr)``, ``F_x = S_vx (V_y - Vny_pr)``), limited to F_max and rate-limited
+to W_max. ``Vn_pr`` is ``vn_pr`` along the drift while ``t < t_max`` after loop closure (off when
+the drift exceeds ``Vn_min``, and ``vn_zero_lead_s`` before intense braking). The error
+quaternion ``Pe = conj(Q_nav) * Q_pr`` gives ``Er_i = 2 Pe(0) Pe(i)``; the TCC command is
+``Sn (Er - T (W_nav - W_pr)) + S int(Er) dt`` per tilt axis, ``W_pr`` the programmed body rate
+from the change of ``Q_pr`` over the cycle.
+
+C_2: the LTE flags ix, iy, iz are the signs of the PD signal ``Er - T (W - W_pr)`` about X_b,
+Y_b, Z_b where it leaves its dead zone (roll has its own, tighter, zone: the LTEs alone hold it);
+Table 1 (:mod:`gnc.lte_table`) gives the engines.
+
+C_1 (before loop closure, from the "Damping" flag): the zones act on the roll rate W_x: above
+``w_high`` the four engines whose torques oppose it fire for ``dt_max``, between ``w_low`` and
+``w_high`` two of them fire for ``dt_min``. (The paper lists engines 1, 3, 5, 7 for a positive
+rate: with its sign convention those oppose the rate; with this lander's geometry the opposing set
+for a positive rate is 2, 4, 6, 8.) An engine stays on until its duration has run out unless
+commanded again.
+
+Flight software, written once (:mod:`gnc.jit`): the C_3 state is one float array (layout
+``K_*``), the C_1 timers another (8,); commands go to the command array of :mod:`gnc.onboard`
+(``cmd[1:3]`` TCC1, TCC2; ``cmd[4:12]`` the LTE levels).
+"""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from .gains import GainSet
-from .lte_table import TABLE1
-from .quaternion import Quat, qconj, qmul, tilt_program
+from .gains_array import (
+    C1_DT_MAX,
+    C1_DT_MIN,
+    C1_W_HIGH,
+    C1_W_LOW,
+    D_TCC_MAX,
+    H_F_MAX,
+    H_KVN,
+    H_KVN_INT,
+    H_VN_LEAD,
+    H_VN_MIN,
+    H_VN_PR,
+    H_W_MAX,
+    L_DEAD,
+    L_ROLL_DEAD,
+    L_T,
+    S_S,
+    S_SN,
+    S_T,
+    SEG9,
+    SEG_N,
+    V_T_MAX,
+)
+from .jit import flight_function
+from .lte_table import LTE_TABLE
+from .quaternion import qmul, tilt_program
 
-OFF = (0.0,) * 8
-"""All eight LTEs off."""
+# C_3 state: started, withdrawal direction (2), speed program off, integrals of the speed and
+# attitude errors (2 + 2), programmed tilt (2), previous Q_pr stored, previous Q_pr (4); then what
+# the TMI shows of this cycle: Vn_pr (2), Er (3)
+K_STARTED, K_DIR, K_OFF, K_INT_VN, K_INT_ER, K_TILT, K_HAS_PREV, K_Q_PREV = 0, 1, 3, 4, 6, 8, 10, 11
+K_VN_PR, K_ER = 15, 17
+K_SIZE = 20
 
 
-@dataclass(frozen=True)
-class AttitudeCommand:
-    """What C_3 and C_2 command in one cycle."""
+@flight_function
+def c3_start(k, g, vx_m_s, vy_m_s):
+    """Loop closure: fix the withdrawal direction and whether the speed program is on.
 
-    tcc1_cmd_rad: float
-    """[rad] TCC1 command (torque about Z_b)."""
-    tcc2_cmd_rad: float
-    """[rad] TCC2 command (torque about Y_b)."""
-    lte: tuple[float, ...]
-    """LTE 1..8 on (1.0) / off (0.0)."""
-    tilt_pr_rad: tuple[float, float]
-    """[rad] programmed thrust-axis tilt vector in L (x, y)."""
-    vn_pr_m_s: tuple[float, float]
-    """[m/s] programmed horizontal velocity in L."""
-    er_B_rad: tuple[float, float, float]
-    """[rad] attitude error Er about X_b, Y_b, Z_b."""
-
-
-class C3:
-    """Horizontal-speed program, program quaternion Q_pr and the TCC law (with C_2 for the LTEs).
-
-    ``F_pr = kvn (Vn_pr - Vn_nav) + kvn_int int(Vn_pr - Vn_nav) dt`` is the tilt vector of the
-    thrust axis towards the wanted acceleration (the paper's ``F_y = -S_vy (V_x - Vnx_pr)``,
-    ``F_x = S_vx (V_y - Vny_pr)``), limited to F_max and rate-limited to W_max. The error
-    quaternion ``Pe = conj(Q_nav) * Q_pr`` gives ``Er_i = 2 Pe(0) Pe(i)``; the TCC command is
-    ``Sn (Er - T (W_nav - W_pr)) + S int(Er) dt`` per tilt axis.
+    Withdraw along the drift (the parachute and casing drift with the lander); with no drift to
+    speak of, along X_l.
     """
-
-    def __init__(self, gains: GainSet):
-        self.gains = gains
-        self._vn_pr_dir: tuple[float, float] | None = None
-        self._vn_program_off = False
-        self._int_vn = [0.0, 0.0]
-        self._int_er = [0.0, 0.0]  # about Y_b, Z_b
-        self._tilt = [0.0, 0.0]
-        self._q_pr_prev: Quat | None = None
-
-    @property
-    def started(self) -> bool:
-        """True once :meth:`start` has fixed the withdrawal direction (loop closure)."""
-        return self._vn_pr_dir is not None
-
-    def start(self, vx_m_s: float, vy_m_s: float) -> None:
-        """Loop closure: fix the withdrawal direction and whether the program is on."""
-        h = self.gains.horizontal
-        speed = math.sqrt(vx_m_s * vx_m_s + vy_m_s * vy_m_s)
-        # Withdraw along the drift (the parachute and casing drift with the lander); with no drift
-        # to speak of, along X_l.
-        self._vn_pr_dir = (vx_m_s / speed, vy_m_s / speed) if speed > 0.5 else (1.0, 0.0)
-        self._vn_program_off = speed > h.vn_min_m_s
-
-    def program_speed(self, t_since_closure_s: float, dt_it_s: float, ip: int) -> tuple:
-        """[m/s] Vn_pr in L: 15 m/s along the drift while t < t_max, 0 afterwards."""
-        h, v = self.gains.horizontal, self.gains.vertical
-        on = (not self._vn_program_off and ip == 9 and t_since_closure_s < v.t_max_s
-              and not dt_it_s < h.vn_zero_lead_s)
-        if not on:
-            return (0.0, 0.0)
-        return (h.vn_pr_m_s * self._vn_pr_dir[0], h.vn_pr_m_s * self._vn_pr_dir[1])
-
-    def cycle(self, ip: int, t_since_closure_s: float, dt_it_s: float, vx: float, vy: float,
-              q_nav: Quat, w_nav, dt_s: float) -> AttitudeCommand:
-        """One control cycle of C_3 and C_2 (loops closed, ip >= 9)."""
-        g = self.gains
-        h, seg = g.horizontal, g.segment(ip)
-        vn_pr = self.program_speed(t_since_closure_s, dt_it_s, ip)
-        ex, ey = vn_pr[0] - vx, vn_pr[1] - vy
-        fx = h.kvn_rad_per_m_s * ex + h.kvn_int_rad_per_m * self._int_vn[0]
-        fy = h.kvn_rad_per_m_s * ey + h.kvn_int_rad_per_m * self._int_vn[1]
-        fi = math.sqrt(fx * fx + fy * fy)
-        if fi > h.f_max_rad:
-            fx, fy = fx * h.f_max_rad / fi, fy * h.f_max_rad / fi
-        else:  # anti-windup: integrate only while the tilt is not limited
-            self._int_vn[0] += ex * dt_s
-            self._int_vn[1] += ey * dt_s
-        # W_max: the programmed tilt moves at most W_max dt per cycle
-        dx, dy = fx - self._tilt[0], fy - self._tilt[1]
-        step = math.sqrt(dx * dx + dy * dy)
-        limit = h.tilt_rate_max_rad_s * dt_s
-        if step > limit:
-            dx, dy = dx * limit / step, dy * limit / step
-        self._tilt = [self._tilt[0] + dx, self._tilt[1] + dy]
-
-        q_pr = tilt_program(self._tilt[0], self._tilt[1])
-        pe = qmul(qconj(q_nav), q_pr)
-        if pe[0] < 0:
-            pe = (-pe[0], -pe[1], -pe[2], -pe[3])
-        er = (2 * pe[0] * pe[1], 2 * pe[0] * pe[2], 2 * pe[0] * pe[3])
-        if self._q_pr_prev is None:
-            w_pr = (0.0, 0.0, 0.0)
-        else:  # programmed body rate from the change of Q_pr over the cycle
-            d = qmul(qconj(self._q_pr_prev), q_pr)
-            w_pr = (2 * d[1] / dt_s, 2 * d[2] / dt_s, 2 * d[3] / dt_s)
-        self._q_pr_prev = q_pr
-
-        tcc_max = g.drives.tcc_max_rad
-        cmds = []
-        for k, axis in enumerate((1, 2)):  # Y_b -> TCC2, Z_b -> TCC1
-            cmd = seg.sn * (er[axis] - seg.t_s * (w_nav[axis] - w_pr[axis]))
-            cmd += seg.s_per_s * self._int_er[k]
-            if abs(cmd) < tcc_max or cmd * er[axis] < 0:
-                self._int_er[k] += er[axis] * dt_s
-            cmds.append(min(max(cmd, -tcc_max), tcc_max))
-        lte = lte_flags(g, er, w_nav, w_pr)
-        return AttitudeCommand(cmds[1], cmds[0], lte, (self._tilt[0], self._tilt[1]), vn_pr, er)
+    speed = math.sqrt(vx_m_s * vx_m_s + vy_m_s * vy_m_s)
+    if speed > 0.5:
+        k[K_DIR], k[K_DIR + 1] = vx_m_s / speed, vy_m_s / speed
+    else:
+        k[K_DIR], k[K_DIR + 1] = 1.0, 0.0
+    k[K_OFF] = 1.0 if speed > g[H_VN_MIN] else 0.0
+    k[K_STARTED] = 1.0
 
 
-def lte_flags(gains: GainSet, er_B_rad, w_B_rad_s, w_pr_B_rad_s=(0.0, 0.0, 0.0)) -> tuple:
-    """C_2: LTE on/off levels from the PD signal ``Er - T (W - W_pr)`` and Table 1.
+@flight_function
+def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, cmd):
+    """One cycle of C_3 and C_2: TCC1, TCC2 into ``cmd[1:3]``, the LTE levels into ``cmd[4:12]``."""
+    on = (k[K_OFF] == 0.0 and ip == 9 and t_since_closure_s < g[V_T_MAX]
+          and not dt_it_s < g[H_VN_LEAD])
+    if on:
+        vnx, vny = g[H_VN_PR] * k[K_DIR], g[H_VN_PR] * k[K_DIR + 1]
+    else:
+        vnx, vny = 0.0, 0.0
+    k[K_VN_PR], k[K_VN_PR + 1] = vnx, vny
+    ex, ey = vnx - vx, vny - vy
+    fx = g[H_KVN] * ex + g[H_KVN_INT] * k[K_INT_VN]
+    fy = g[H_KVN] * ey + g[H_KVN_INT] * k[K_INT_VN + 1]
+    fi = math.sqrt(fx * fx + fy * fy)
+    f_max = g[H_F_MAX]
+    if fi > f_max:
+        fx, fy = fx * f_max / fi, fy * f_max / fi
+    else:  # anti-windup: integrate only while the tilt is not limited
+        k[K_INT_VN] += ex * dt_s
+        k[K_INT_VN + 1] += ey * dt_s
+    dx, dy = fx - k[K_TILT], fy - k[K_TILT + 1]
+    step = math.sqrt(dx * dx + dy * dy)
+    limit = g[H_W_MAX] * dt_s
+    if step > limit:
+        dx, dy = dx * limit / step, dy * limit / step
+    k[K_TILT], k[K_TILT + 1] = k[K_TILT] + dx, k[K_TILT + 1] + dy
 
-    A flag ix, iy, iz is the sign of the PD signal about X_b, Y_b, Z_b where it leaves its dead
-    zone (roll has its own, tighter, dead zone: it is held by the LTEs alone).
-    """
-    lte = gains.lte
-    flags = []
-    for axis in range(3):
-        s = er_B_rad[axis] - lte.t_s * (w_B_rad_s[axis] - w_pr_B_rad_s[axis])
-        zone = lte.roll_dead_zone_rad if axis == 0 else lte.dead_zone_rad
-        flags.append(0 if abs(s) <= zone else (1 if s > 0 else -1))
-    return tuple(float(v) for v in TABLE1[tuple(flags)])
+    p0, p1, p2, p3 = tilt_program(k[K_TILT], k[K_TILT + 1])
+    e0, e1, e2, e3 = qmul(q_nav[0], -q_nav[1], -q_nav[2], -q_nav[3], p0, p1, p2, p3)
+    if e0 < 0:
+        e0, e1, e2, e3 = -e0, -e1, -e2, -e3
+    er = (2 * e0 * e1, 2 * e0 * e2, 2 * e0 * e3)
+    k[K_ER], k[K_ER + 1], k[K_ER + 2] = er
+    if k[K_HAS_PREV] == 0.0:
+        w_pr = (0.0, 0.0, 0.0)
+    else:
+        d = qmul(k[K_Q_PREV], -k[K_Q_PREV + 1], -k[K_Q_PREV + 2], -k[K_Q_PREV + 3],
+                  p0, p1, p2, p3)
+        w_pr = (2 * d[1] / dt_s, 2 * d[2] / dt_s, 2 * d[3] / dt_s)
+    k[K_HAS_PREV] = 1.0
+    k[K_Q_PREV], k[K_Q_PREV + 1], k[K_Q_PREV + 2], k[K_Q_PREV + 3] = p0, p1, p2, p3
+
+    seg = SEG9 + (ip - 9) * SEG_N
+    tcc_max = g[D_TCC_MAX]
+    for j in range(2):  # Y_b -> TCC2 (cmd[2]), Z_b -> TCC1 (cmd[1])
+        axis = j + 1
+        c = g[seg + S_SN] * (er[axis] - g[seg + S_T] * (w_nav[axis] - w_pr[axis]))
+        c += g[seg + S_S] * k[K_INT_ER + j]
+        if abs(c) < tcc_max or c * er[axis] < 0:
+            k[K_INT_ER + j] += er[axis] * dt_s
+        cmd[2 - j] = min(max(c, -tcc_max), tcc_max)
+    lte_levels(g, er, w_nav, w_pr, cmd)
 
 
-class C1:
-    """Rate damping with the LTEs before the loops close (paper Fig. 12).
+@flight_function(inline="always")
+def _flag(s, zone):
+    return 0 if abs(s) <= zone else (1 if s > 0 else -1)
 
-    The zones act on the roll rate W_x: above ``w_high`` the four engines whose torques oppose it
-    fire for ``dt_max``, between ``w_low`` and ``w_high`` two of them fire for ``dt_min``. (The
-    paper lists engines 1, 3, 5, 7 for a positive rate: with its sign convention those oppose the
-    rate; with this lander's geometry the opposing set for a positive rate is 2, 4, 6, 8.) An engine
-    stays on until its duration has run out unless commanded again.
-    """
 
-    _NEG_ROLL_4, _NEG_ROLL_2 = (1, 3, 5, 7), (3, 7)  # 0-based: engines 2, 4, 6, 8 and 4, 8
-    _POS_ROLL_4, _POS_ROLL_2 = (0, 2, 4, 6), (2, 6)  # engines 1, 3, 5, 7 and 3, 7
+@flight_function
+def lte_levels(g, er, w, w_pr, cmd):
+    """C_2: the LTE levels of Table 1 for the PD signal ``Er - T (W - W_pr)`` into ``cmd[4:12]``."""
+    f0 = _flag(er[0] - g[L_T] * (w[0] - w_pr[0]), g[L_ROLL_DEAD])
+    f1 = _flag(er[1] - g[L_T] * (w[1] - w_pr[1]), g[L_DEAD])
+    f2 = _flag(er[2] - g[L_T] * (w[2] - w_pr[2]), g[L_DEAD])
+    row = LTE_TABLE[f0 + 1, f1 + 1, f2 + 1]
+    for j in range(8):
+        cmd[4 + j] = row[j]
 
-    def __init__(self, gains: GainSet):
-        self.gains = gains
-        self._timer_s = [0.0] * 8
 
-    def cycle(self, w_roll_rad_s: float, dt_s: float) -> tuple:
-        """Return the LTE levels for this cycle."""
-        d = self.gains.damping
-        fire, duration = (), 0.0
-        if w_roll_rad_s > d.w_high_rad_s:
-            fire, duration = self._NEG_ROLL_4, d.dt_max_s
-        elif w_roll_rad_s < -d.w_high_rad_s:
-            fire, duration = self._POS_ROLL_4, d.dt_max_s
-        elif w_roll_rad_s > d.w_low_rad_s:
-            fire, duration = self._NEG_ROLL_2, d.dt_min_s
-        elif w_roll_rad_s < -d.w_low_rad_s:
-            fire, duration = self._POS_ROLL_2, d.dt_min_s
-        for j in fire:
-            self._timer_s[j] = max(self._timer_s[j], duration)
-        out = tuple(1.0 if t > 1e-12 else 0.0 for t in self._timer_s)
-        self._timer_s = [max(t - dt_s, 0.0) for t in self._timer_s]
-        return out
-
+@flight_function
+def c1_cycle(timers, g, w_roll_rad_s, dt_s, cmd):
+    """C_1 rate damping on the roll rate; LTE levels into ``cmd[4:12]``."""
+    n, first, duration = 0, 0, 0.0
+    if w_roll_rad_s > g[C1_W_HIGH]:
+        n, first, duration = 4, 1, g[C1_DT_MAX]  # engines 2, 4, 6, 8
+    elif w_roll_rad_s < -g[C1_W_HIGH]:
+        n, first, duration = 4, 0, g[C1_DT_MAX]  # engines 1, 3, 5, 7
+    elif w_roll_rad_s > g[C1_W_LOW]:
+        n, first, duration = 2, 3, g[C1_DT_MIN]  # engines 4, 8
+    elif w_roll_rad_s < -g[C1_W_LOW]:
+        n, first, duration = 2, 2, g[C1_DT_MIN]  # engines 3, 7
+    step = 2 if n == 4 else 4
+    for i in range(n):
+        j = first + step * i
+        timers[j] = max(timers[j], duration)
+    for j in range(8):
+        cmd[4 + j] = 1.0 if timers[j] > 1e-12 else 0.0
+        timers[j] = max(timers[j] - dt_s, 0.0)

@@ -199,7 +199,7 @@ class GainSet:
 
 
 def gains_dir() -> Path:
-    """The committed gain sets (``results/gains/`` of the repository), shipped as package data."""
+    """Return the folder of the committed gain sets (``results/gains/``, package data)."""
     return Path(str(resources.files("marsbrake.gains")))
 
 

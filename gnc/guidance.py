@@ -18,131 +18,133 @@ that height):
 ip = 1..5 follow the rigid time cyclogram from parachute deployment (``GainSet.cyclogram``);
 ip 5 -> 6 when the navigation has its first DVDM solution; ip = 7 (warm-up) and 8 (1 s after
 separation) have given durations.
+
+Flight software, written once (:mod:`gnc.jit`): the UPR state is one float array (layout
+``U_*``, :func:`new_upr`), the gains the packed array of :mod:`gnc.gains_array`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from .gains import GainSet
+import numpy as np
+
+from .gains_array import (
+    D_TCD_MAX,
+    D_TCD_MIN,
+    S_DEL,
+    S_INT,
+    S_VR,
+    SEG9,
+    SEG_N,
+    V_A_PR,
+    V_CPC,
+    V_DEL_WARMUP,
+    V_DV0,
+    V_DV_T,
+    V_FORECAST,
+    V_G,
+    V_H_K,
+    V_OPEN_LOOP,
+    V_T_MAX,
+    V_WARMUP,
+    Y_TIMES,
+)
+from .jit import flight_function
+
+# UPR state: mode, forecast count, V_pr at loop closure, speed-excess integral, mode start times;
+# then what the TMI shows of this cycle: V_pr, dV, dt_tr, dt_it
+U_IP, U_COUNT, U_V_PR9, U_INTEGRAL, U_MODE_T = 0, 1, 2, 3, 4
+U_V_PR, U_DV, U_DT_TR, U_DT_IT = 16, 17, 18, 19
+U_SIZE = 20
+"""``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered)."""
 
 
-@dataclass(frozen=True)
-class GuidanceOutput:
-    """What UPR commands in one cycle."""
-
-    ip: int
-    """[-] mode flag 6..11."""
-    v_pr_m_s: float
-    """[m/s] programmed descent speed (magnitude; NaN before the loops close)."""
-    dv_m_s: float
-    """[m/s] descent-speed excess -Vr_nav - V_pr (0 before the loops close)."""
-    tcd_cmd_rad: float
-    """[rad] TCD command Del(1)."""
-    engine_on: bool
-    """"Start" given and no "Stop"."""
-    separate: bool
-    """True from the casing-separation command on (ip >= 8)."""
-    loops_closed: bool
-    """True from ip = 9 on."""
-    dt_tr_s: float
-    """[s] engine-start forecast (ip = 6), NaN otherwise."""
-    dt_it_s: float
-    """[s] intense-braking forecast (ip = 9), NaN otherwise."""
+def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
+    """UPR state at start: mode 1 (parachute deployment), 6 (under the parachute) or 8."""
+    if ip0 not in (1, 6, 8):
+        raise ValueError(f"ip0: must be 1 (parachute deployment), 6 (under the parachute) or "
+                         f"8 (separated), got {ip0}")
+    s = np.zeros(U_SIZE)
+    s[U_MODE_T:U_MODE_T + 12] = np.nan
+    s[U_IP], s[U_V_PR9], s[U_MODE_T + ip0] = ip0, np.nan, t0_s
+    s[U_V_PR], s[U_DT_TR], s[U_DT_IT] = np.nan, np.nan, np.nan
+    return s
 
 
-class Upr:
-    """The UPR block: mode logic ip = 6..11 and the TCD law. One instance per flight."""
+@flight_function
+def engine_start_height(g, vr_m_s):
+    """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``."""
+    speed = max(abs(vr_m_s), 1e-3)
+    return (g[V_H_K] + (g[V_T_MAX] + (g[V_WARMUP] + g[V_OPEN_LOOP])) * speed
+            + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G]))
 
-    def __init__(self, gains: GainSet, t0_s: float = 0.0, ip0: int = 6):
-        if ip0 not in (1, 6, 8):
-            raise ValueError(f"ip0: must be 1 (parachute deployment), 6 (under the parachute) or "
-                             f"8 (separated), got {ip0}")
-        self.gains = gains
-        self.ip = ip0
-        self.mode_times_s: dict[int, float] = {ip0: t0_s}
-        self._count = 0
-        self._v_pr9 = math.nan
-        self._integral_m = 0.0
 
-    def time_in_mode_s(self, t_s: float) -> float:
-        """[s] time since the current mode began."""
-        return t_s - self.mode_times_s[self.ip]
+@flight_function
+def intense_braking_forecast(g, h_m, vr_m_s):
+    """[s] dt_it = (h - h_it) / |Vr|, the time left before intense braking."""
+    speed = max(abs(vr_m_s), 1e-3)
+    h_it = g[V_H_K] + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G])
+    return (h_m - h_it) / speed
 
-    def _enter(self, ip: int, t_s: float) -> None:
-        self.ip = ip
-        self.mode_times_s[ip] = t_s
 
-    def intense_braking_forecast_s(self, h_m: float, vr_m_s: float) -> float:
-        """[s] dt_it = (h - h_it) / |Vr|, time left before intense braking."""
-        v = self.gains.vertical
-        speed = max(abs(vr_m_s), 1e-3)
-        h_it = v.h_k_m + 0.5 * vr_m_s * vr_m_s / (v.a_pr_m_s2 - v.gravity_m_s2)
-        return (h_m - h_it) / speed
+@flight_function
+def upr_cycle(s, g, t_s, h_m, vr_m_s, dt_s, dvdm_fix):
+    """Advance the mode logic by one cycle and form the TCD command [rad] (eq. 4).
 
-    def cycle(self, t_s: float, h_m: float, vr_m_s: float, dt_s: float,
-              dvdm_fix: bool = True) -> GuidanceOutput:
-        """Advance the mode logic by one control cycle and form the TCD command.
-
-        Parameters
-        ----------
-        t_s
-            [s] onboard time.
-        h_m, vr_m_s
-            Navigation height above ground and vertical speed (up positive).
-        dt_s
-            [s] control cycle.
-        dvdm_fix
-            The navigation has had a DVDM solution (ip 5 -> 6).
-        """
-        v = self.gains.vertical
-        dt_tr = dt_it = math.nan
-        if self.ip <= 4:
-            if t_s - self.mode_times_s[1] >= self.gains.cyclogram.times_s[self.ip - 1] - 1e-9:
-                self._enter(self.ip + 1, t_s)
-        elif self.ip == 5:
-            if dvdm_fix:
-                self._enter(6, t_s)
-        elif self.ip == 6:
-            speed = max(abs(vr_m_s), 1e-3)
-            h_tr = (v.h_k_m + (v.t_max_s + v.dt_tr_s) * speed
-                    + 0.5 * vr_m_s * vr_m_s / (v.a_pr_m_s2 - v.gravity_m_s2))
-            dt_tr = (h_m - h_tr) / speed
-            self._count = self._count + 1 if dt_tr < 0 else 0
-            if self._count >= v.forecast_cycles:
-                self._enter(7, t_s)
-        elif self.ip == 7 and self.time_in_mode_s(t_s) >= v.warmup_s - 1e-9:
-            self._enter(8, t_s)
-        elif self.ip == 8 and self.time_in_mode_s(t_s) >= v.open_loop_s - 1e-9:
-            self._enter(9, t_s)
-            self._v_pr9 = abs(vr_m_s)
-        if self.ip == 9:
-            dt_it = self.intense_braking_forecast_s(h_m, vr_m_s)
-            if dt_it < 0:
-                self._enter(10, t_s)
-
-        if self.ip < 9:  # the TCD goes to the warm-up angle at ip = 3
-            tcd = v.del_warmup_rad if self.ip >= 3 else self.gains.drives.tcd_min_rad
-            return GuidanceOutput(self.ip, math.nan, 0.0, tcd, self.ip >= 7, self.ip >= 8, False,
-                                  dt_tr, dt_it)
-
-        if self.ip == 10:
-            v_pr = math.sqrt(2.0 * max(h_m - v.h_k_m, 0.0) * (v.a_pr_m_s2 - v.gravity_m_s2))
-            if v_pr <= v.v_cpc_m_s + v.dv0_m_s:
-                self._enter(11, t_s)
-        if self.ip == 9:
-            v_pr = self._v_pr9
-        elif self.ip == 11:
-            v_pr = v.v_cpc_m_s + v.dv0_m_s * math.exp(-self.time_in_mode_s(t_s)
-                                                      / v.dv_time_constant_s)
-        seg = self.gains.segment(self.ip)
-        dv = -vr_m_s - v_pr
-        drives = self.gains.drives
-        cmd = seg.del_ip_rad + seg.s_vr_rad_per_m_s * dv + seg.s_int_rad_per_m * self._integral_m
-        # anti-windup: integrate only while the command is inside the TCD range or moving back
-        saturated = (cmd >= drives.tcd_max_rad and dv > 0) or (cmd <= drives.tcd_min_rad and dv < 0)
-        if not saturated:
-            self._integral_m += dv * dt_s
-        cmd = min(max(cmd, drives.tcd_min_rad), drives.tcd_max_rad)
-        return GuidanceOutput(self.ip, v_pr, dv, cmd, True, True, True, dt_tr, dt_it)
+    ``h_m``, ``vr_m_s``: navigation height and vertical speed (up positive); ``dvdm_fix``: the
+    navigation has had a DVDM solution (ip 5 -> 6).
+    """
+    ip = int(s[U_IP])
+    s[U_DT_TR] = s[U_DT_IT] = math.nan
+    if ip <= 4:
+        if t_s - s[U_MODE_T + 1] >= g[Y_TIMES + ip - 1] - 1e-9:
+            ip = ip + 1
+            s[U_MODE_T + ip] = t_s
+    elif ip == 5:
+        if dvdm_fix:
+            ip = 6
+            s[U_MODE_T + 6] = t_s
+    elif ip == 6:
+        dt_tr = (h_m - engine_start_height(g, vr_m_s)) / max(abs(vr_m_s), 1e-3)
+        s[U_DT_TR] = dt_tr
+        s[U_COUNT] = s[U_COUNT] + 1 if dt_tr < 0 else 0.0
+        if s[U_COUNT] >= g[V_FORECAST]:
+            ip = 7
+            s[U_MODE_T + 7] = t_s
+    elif ip == 7 and t_s - s[U_MODE_T + 7] >= g[V_WARMUP] - 1e-9:
+        ip = 8
+        s[U_MODE_T + 8] = t_s
+    elif ip == 8 and t_s - s[U_MODE_T + 8] >= g[V_OPEN_LOOP] - 1e-9:
+        ip = 9
+        s[U_MODE_T + 9] = t_s
+        s[U_V_PR9] = abs(vr_m_s)
+    if ip == 9:
+        s[U_DT_IT] = intense_braking_forecast(g, h_m, vr_m_s)
+        if s[U_DT_IT] < 0:
+            ip = 10
+            s[U_MODE_T + 10] = t_s
+    s[U_IP] = ip
+    if ip < 9:  # the TCD goes to the warm-up angle at ip = 3
+        s[U_V_PR], s[U_DV] = math.nan, 0.0
+        return g[V_DEL_WARMUP] if ip >= 3 else g[D_TCD_MIN]
+    v_pr = 0.0
+    if ip == 10:
+        v_pr = math.sqrt(2.0 * max(h_m - g[V_H_K], 0.0) * (g[V_A_PR] - g[V_G]))
+        if v_pr <= g[V_CPC] + g[V_DV0]:
+            ip = 11
+            s[U_IP] = 11
+            s[U_MODE_T + 11] = t_s
+    if ip == 9:
+        v_pr = s[U_V_PR9]
+    elif ip == 11:
+        v_pr = g[V_CPC] + g[V_DV0] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
+    seg = SEG9 + (ip - 9) * SEG_N
+    dv = -vr_m_s - v_pr
+    s[U_V_PR], s[U_DV] = v_pr, dv
+    cmd = g[seg + S_DEL] + g[seg + S_VR] * dv + g[seg + S_INT] * s[U_INTEGRAL]
+    # anti-windup: integrate only while the command is inside the TCD range or moving back
+    saturated = (cmd >= g[D_TCD_MAX] and dv > 0) or (cmd <= g[D_TCD_MIN] and dv < 0)
+    if not saturated:
+        s[U_INTEGRAL] += dv * dt_s
+    return min(max(cmd, g[D_TCD_MIN]), g[D_TCD_MAX])

@@ -1,9 +1,9 @@
 """Onboard navigation: strapdown inertial solution corrected by the DVDM beams.
 
-Flight software: imports ``math``, ``numpy`` and ``tomlio`` only. Scalar work is done on Python
-floats (numpy on 3-vectors costs microseconds per call; this runs every 10 ms control cycle),
-squares as products, never ``** 2`` (libm ``pow`` is not always the rounded product): the compiled
-twin in :mod:`gnc.kernels` repeats these operations in the same order, bit for bit.
+Flight software, written once (:mod:`gnc.jit`): the state is one float array (layout ``N_*``)
+plus a (3, ``B_SIZE``) array of stored beams, the constants another (``C_*``), built by
+:func:`new_navigation`. Squares are products, never ``** 2`` (libm ``pow`` is not always the
+rounded product), so that the compiled and the uncompiled runs agree bit for bit.
 
 Algorithm (the paper's section 3.2 list, in order)
 ---------------------------------------------------
@@ -41,7 +41,9 @@ Algorithm (the paper's section 3.2 list, in order)
 7. Below ``dvdm_cutoff_height_m`` (paper: 5-15 m) DVDM use ends (latched); the navigation goes on
    with the inertial data alone.
 
-Output: the paper's array ``h_nav, Vr_nav, Vx_nav, Vy_nav, Q_nav, W_nav`` (:class:`NavState`).
+Output: the paper's array ``h_nav, Vr_nav, Vx_nav, Vy_nav, Q_nav, W_nav`` (``s[N_H]``,
+``s[N_V + 2]``, ``s[N_V]``, ``s[N_V + 1]``, ``s[N_Q:N_Q + 4]``, ``s[N_W:N_W + 3]``; the TMI
+columns of :mod:`gnc.telemetry`).
 Plausibility: non-finite or negative DVDM data, a negative height solution (Schiaparelli 2016), a
 degenerate beam geometry and a ground steeper than ``max_slope_rad`` are rejected; a non-finite
 IMU increment is replaced by the last good one.
@@ -57,7 +59,8 @@ import numpy as np
 from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError, nonnegative, positive
 
-from .dvdm_geometry import solve_fix
+from .dvdm_geometry import solve
+from .jit import flight_function
 
 
 @dataclass(frozen=True)
@@ -127,310 +130,254 @@ class NavigationConfig:
                          for a in self.dvdm_beam_azimuths_rad])
 
 
-@dataclass(frozen=True)
-class NavState:
-    """The navigation array of the paper, landing frame L (Z_l up)."""
-
-    h_nav: float
-    """[m] height above the ground."""
-    Vr_nav: float
-    """[m/s] vertical speed, up positive."""
-    Vx_nav: float
-    """[m/s] horizontal speed along X_l."""
-    Vy_nav: float
-    """[m/s] horizontal speed along Y_l."""
-    Q_nav: np.ndarray
-    """[-] (4,) ``q_LB`` estimate, scalar first."""
-    W_nav: np.ndarray
-    """[rad/s] (3,) body-rate estimate ``w_B``."""
-    t_s: float
-    """[s] time of the estimate."""
-    dvdm_active: bool
-    """True while DVDM corrections are being applied (a solution within the last max age)."""
-    dvdm_cutoff: bool
-    """True once DVDM use has ended below the cutoff height (latched)."""
+# state
+N_Q, N_R, N_V, N_H, N_W, N_T, N_T0 = 0, 4, 7, 10, 11, 14, 15
+N_GRAD, N_ACC, N_LAST, N_PH, N_PV, N_PG = 16, 18, 21, 27, 28, 31
+N_TFIX, N_CUTOFF, N_SINGLE, N_FIXES, N_REJECTED, N_SINGLES = 32, 33, 34, 35, 36, 37
+N_SIZE = 38
+# stored beam: valid flag, time, direction in L, range, velocity, position, velocity increment
+B_VALID, B_T, B_D, B_RHO, B_VEL, B_R, B_ACC = 0, 1, 2, 5, 6, 7, 10
+B_SIZE = 13
+# constants
+C_G, C_MAX_AGE, C_CUTOFF_H, C_RANGE_NOISE, C_RANGE_FRACTION, C_VEL_NOISE = 0, 1, 2, 3, 4, 5
+C_CORRELATION, C_HPN, C_VPN, C_GPN, C_MAX_SLOPE, C_D_B = 6, 7, 8, 9, 10, 11
+C_SIZE = 20
 
 
-class Navigation:
-    """Strapdown navigation with DVDM corrections.
+def new_navigation(config: NavigationConfig, q_LB0, r_L0, v_L0, h0_m: float | None = None,
+                   t0_s: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return ``(constants, state, beams)`` of a navigation starting from the given estimate.
 
     Parameters
     ----------
     config
-        Constants.
-    q_LB0
-        (4,) initial attitude.
-    r_L0
-        [m] (3,) initial position in L.
-    v_L0
-        [m/s] (3,) initial velocity in L.
-    t0_s
-        [s] initial time.
+        Navigation constants.
+    q_LB0, r_L0, v_L0
+        (4,) attitude (normalised here), [m] (3,) position and [m/s] (3,) velocity in L.
     h0_m
-        [m] initial height above the ground; default ``r_L0[2]`` (flat ground through the origin).
+        [m] height above the ground; default ``r_L0[2]`` (flat ground through the origin).
+    t0_s
+        [s] onboard time at start.
     """
+    c = np.zeros(C_SIZE)
+    c[:C_D_B] = (config.gravity_m_s2, config.dvdm_max_age_polls * config.dvdm_poll_period_s,
+                 config.dvdm_cutoff_height_m, config.dvdm_range_noise_m,
+                 config.dvdm_range_noise_fraction, config.dvdm_velocity_noise_m_s,
+                 config.dvdm_correlation_factor, config.height_process_noise_m2_s,
+                 config.velocity_process_noise_m2_s3, config.gradient_process_noise_1_s,
+                 config.max_slope_rad)
+    c[C_D_B:] = np.ravel(config.beam_directions_B)
+    q = [float(v) for v in q_LB0]
+    norm = math.sqrt(sum(v * v for v in q))
+    s = np.zeros(N_SIZE)
+    s[N_Q:N_Q + 4] = [v / norm for v in q]
+    s[N_R:N_R + 3] = r_L0
+    s[N_V:N_V + 3] = v_L0
+    s[N_H] = s[N_R + 2] if h0_m is None else h0_m
+    s[N_T] = s[N_T0] = t0_s
+    s[N_PH] = config.height_sigma0_m ** 2
+    s[N_PV:N_PV + 3] = config.velocity_sigma0_m_s ** 2
+    s[N_PG] = config.gradient_sigma0 ** 2
+    s[N_TFIX] = -math.inf
+    return c, s, np.zeros((3, B_SIZE))
 
-    def __init__(self, config: NavigationConfig, q_LB0, r_L0, v_L0, t0_s: float = 0.0,
-                 h0_m: float | None = None):
-        self.config = config
-        q = [float(c) for c in q_LB0]
-        n = math.sqrt(sum(c * c for c in q))
-        self._q = [c / n for c in q]
-        self._r = [float(c) for c in r_L0]
-        self._v = [float(c) for c in v_L0]
-        self._h = self._r[2] if h0_m is None else float(h0_m)
-        self._w = [0.0, 0.0, 0.0]
-        self._t = self._t0 = float(t0_s)
-        self._grad = [0.0, 0.0]
-        self._dv_acc = [0.0, 0.0, 0.0]
-        self._last = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        self._p_h = config.height_sigma0_m ** 2
-        self._p_v = [config.velocity_sigma0_m_s ** 2] * 3
-        self._p_g = config.gradient_sigma0 ** 2
-        self._beams: list[tuple | None] = [None, None, None]
-        self._d_B = [tuple(float(c) for c in row) for row in config.beam_directions_B]
-        self._max_age_s = config.dvdm_max_age_polls * config.dvdm_poll_period_s
-        self._t_fix = -math.inf
-        self._cutoff = False
-        self.n_fixes = 0
-        """[-] number of DVDM solutions applied."""
-        self.n_rejected = 0
-        """[-] number of DVDM solutions rejected by the plausibility checks."""
-        self.n_single = 0
-        """[-] number of single-beam corrections (degraded mode, a beam without lock)."""
-        self._single = False
-        self.last_fix: tuple | None = None
-        """(t_s, h_m, v_L) of the last accepted three-beam DVDM solution (telemetry)."""
 
-    # ---- strapdown -------------------------------------------------------------------------
-    def propagate(self, dtheta_B, dv_B, dt: float) -> None:
-        """Advance the inertial solution by one IMU step.
+@flight_function
+def dvdm_active(s, c):
+    """Tell whether DVDM corrections are being applied (a solution within the last max age)."""
+    return s[N_CUTOFF] == 0.0 and s[N_T] - s[N_TFIX] <= c[C_MAX_AGE]
 
-        Parameters
-        ----------
-        dtheta_B
-            [rad] (3,) gyro angle increment over the step.
-        dv_B
-            [m/s] (3,) accelerometer velocity increment over the step.
-        dt
-            [s] step length.
-        """
-        ax, ay, az = float(dtheta_B[0]), float(dtheta_B[1]), float(dtheta_B[2])
-        bx, by, bz = float(dv_B[0]), float(dv_B[1]), float(dv_B[2])
-        if not math.isfinite(ax + ay + az + bx + by + bz):
-            (ax, ay, az), (bx, by, bz) = ((c * dt for c in self._last[0]),
-                                          (c * dt for c in self._last[1]))
-        else:
-            self._last = ((ax / dt, ay / dt, az / dt), (bx / dt, by / dt, bz / dt))
-        q0, q1, q2, q3 = self._q
-        # rotation compensation: dv rotated with the mid-step attitude
-        cx = bx + 0.5 * (ay * bz - az * by)
-        cy = by + 0.5 * (az * bx - ax * bz)
-        cz = bz + 0.5 * (ax * by - ay * bx)
-        dvx = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * cx + 2 * (q1 * q2 - q0 * q3) * cy
-               + 2 * (q1 * q3 + q0 * q2) * cz)
-        dvy = (2 * (q1 * q2 + q0 * q3) * cx + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * cy
-               + 2 * (q2 * q3 - q0 * q1) * cz)
-        dvz = (2 * (q1 * q3 - q0 * q2) * cx + 2 * (q2 * q3 + q0 * q1) * cy
-               + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * cz) - self.config.gravity_m_s2 * dt
-        # attitude: q <- q * exp(dtheta / 2)
-        angle = math.sqrt(ax * ax + ay * ay + az * az)
-        if angle > 1e-9:
-            s = math.sin(0.5 * angle) / angle
-            e0 = math.cos(0.5 * angle)
-        else:
-            s = 0.5 - angle * angle / 48.0
-            e0 = 1.0 - angle * angle / 8.0
-        e1, e2, e3 = s * ax, s * ay, s * az
-        n0 = q0 * e0 - q1 * e1 - q2 * e2 - q3 * e3
-        n1 = q0 * e1 + q1 * e0 + q2 * e3 - q3 * e2
-        n2 = q0 * e2 - q1 * e3 + q2 * e0 + q3 * e1
-        n3 = q0 * e3 + q1 * e2 - q2 * e1 + q3 * e0
-        k = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-        self._q = [n0 * k, n1 * k, n2 * k, n3 * k]
-        # trajectory
-        v = self._v
-        r = self._r
-        mx, my, mz = v[0] + 0.5 * dvx, v[1] + 0.5 * dvy, v[2] + 0.5 * dvz
-        r[0] += mx * dt
-        r[1] += my * dt
-        r[2] += mz * dt
-        self._h += (mz - self._grad[0] * mx - self._grad[1] * my) * dt
-        v[0] += dvx
-        v[1] += dvy
-        v[2] += dvz
-        acc = self._dv_acc
-        acc[0] += dvx
-        acc[1] += dvy
-        acc[2] += dvz
-        self._w = [ax / dt, ay / dt, az / dt]
-        self._t += dt
-        self._p_h += self.config.height_process_noise_m2_s * dt
-        pv = self.config.velocity_process_noise_m2_s3 * dt
-        self._p_v = [p + pv for p in self._p_v]
-        if not self._cutoff and self._h < self.config.dvdm_cutoff_height_m:
-            self._end_dvdm()
 
-    def _end_dvdm(self) -> None:
-        self._cutoff = True
-        self._beams = [None, None, None]
+@flight_function
+def end_dvdm(s, beams):
+    """DVDM use ends (latched): the stored beams are dropped."""
+    s[N_CUTOFF] = 1.0
+    for i in range(3):
+        beams[i, B_VALID] = 0.0
 
-    # ---- DVDM ------------------------------------------------------------------------------
-    def correct_dvdm(self, beam: int, range_m: float, velocity_m_s: float,
-                     valid: bool = True) -> bool:
-        """Take one DVDM beam sample (measured now) and correct the inertial solution.
 
-        Parameters
-        ----------
-        beam
-            [-] beam index 0, 1, 2.
-        range_m
-            [m] slant range along the beam.
-        velocity_m_s
-            [m/s] Doppler velocity: projection of the ground-relative velocity on the beam.
-        valid
-            Lock flag of the sample; an invalid or non-finite sample drops that beam.
+@flight_function
+def propagate(s, beams, c, ax, ay, az, bx, by, bz, dt):
+    """Strapdown step (steps 1, 2, 7): IMU increments ``a`` [rad] and ``b`` [m/s] over ``dt``.
 
-        Returns
-        -------
-        bool
-            True when a three-beam solution was formed and applied.
-        """
-        if self._cutoff or not 0 <= beam <= 2:
-            return False
-        if not (valid and math.isfinite(range_m) and math.isfinite(velocity_m_s)
-                and range_m > 0.0):
-            self._beams[beam] = None
-            return False
-        q0, q1, q2, q3 = self._q
-        x, y, z = self._d_B[beam]
-        d = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * x + 2 * (q1 * q2 - q0 * q3) * y
-             + 2 * (q1 * q3 + q0 * q2) * z,
-             2 * (q1 * q2 + q0 * q3) * x + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * y
-             + 2 * (q2 * q3 - q0 * q1) * z,
-             2 * (q1 * q3 - q0 * q2) * x + 2 * (q2 * q3 + q0 * q1) * y
-             + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * z)
-        self._beams[beam] = (self._t, d, float(range_m), float(velocity_m_s),
-                             tuple(self._r), tuple(self._dv_acc))
-        oldest = self._t - self._max_age_s - 1e-9
-        for i, b in enumerate(self._beams):
-            if b is not None and b[0] < oldest:
-                self._beams[i] = None
-        if any(b is None for b in self._beams):
-            if self._t - max(self._t_fix, self._t0) > self._max_age_s or self._single:
-                return self._single_beam_correct(beam)
-            return False
-        self._single = False
-        return self._solve_and_correct()
+    A non-finite increment is replaced by the last good one.
+    """
+    if not math.isfinite(ax + ay + az + bx + by + bz):
+        ax, ay, az = s[N_LAST] * dt, s[N_LAST + 1] * dt, s[N_LAST + 2] * dt
+        bx, by, bz = s[N_LAST + 3] * dt, s[N_LAST + 4] * dt, s[N_LAST + 5] * dt
+    else:
+        s[N_LAST], s[N_LAST + 1], s[N_LAST + 2] = ax / dt, ay / dt, az / dt
+        s[N_LAST + 3], s[N_LAST + 4], s[N_LAST + 5] = bx / dt, by / dt, bz / dt
+    q0, q1, q2, q3 = s[N_Q], s[N_Q + 1], s[N_Q + 2], s[N_Q + 3]
+    cx = bx + 0.5 * (ay * bz - az * by)
+    cy = by + 0.5 * (az * bx - ax * bz)
+    cz = bz + 0.5 * (ax * by - ay * bx)
+    dvx = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * cx + 2 * (q1 * q2 - q0 * q3) * cy
+           + 2 * (q1 * q3 + q0 * q2) * cz)
+    dvy = (2 * (q1 * q2 + q0 * q3) * cx + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * cy
+           + 2 * (q2 * q3 - q0 * q1) * cz)
+    dvz = (2 * (q1 * q3 - q0 * q2) * cx + 2 * (q2 * q3 + q0 * q1) * cy
+           + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * cz) - c[C_G] * dt
+    angle = math.sqrt(ax * ax + ay * ay + az * az)
+    if angle > 1e-9:
+        sa = math.sin(0.5 * angle) / angle
+        e0 = math.cos(0.5 * angle)
+    else:
+        sa = 0.5 - angle * angle / 48.0
+        e0 = 1.0 - angle * angle / 8.0
+    e1, e2, e3 = sa * ax, sa * ay, sa * az
+    n0 = q0 * e0 - q1 * e1 - q2 * e2 - q3 * e3
+    n1 = q0 * e1 + q1 * e0 + q2 * e3 - q3 * e2
+    n2 = q0 * e2 - q1 * e3 + q2 * e0 + q3 * e1
+    n3 = q0 * e3 + q1 * e2 - q2 * e1 + q3 * e0
+    k = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+    s[N_Q], s[N_Q + 1], s[N_Q + 2], s[N_Q + 3] = n0 * k, n1 * k, n2 * k, n3 * k
+    mx, my, mz = s[N_V] + 0.5 * dvx, s[N_V + 1] + 0.5 * dvy, s[N_V + 2] + 0.5 * dvz
+    s[N_R] += mx * dt
+    s[N_R + 1] += my * dt
+    s[N_R + 2] += mz * dt
+    s[N_H] += (mz - s[N_GRAD] * mx - s[N_GRAD + 1] * my) * dt
+    s[N_V] += dvx
+    s[N_V + 1] += dvy
+    s[N_V + 2] += dvz
+    s[N_ACC] += dvx
+    s[N_ACC + 1] += dvy
+    s[N_ACC + 2] += dvz
+    s[N_W], s[N_W + 1], s[N_W + 2] = ax / dt, ay / dt, az / dt
+    s[N_T] += dt
+    s[N_PH] += c[C_HPN] * dt
+    pv = c[C_VPN] * dt
+    for i in range(3):
+        s[N_PV + i] = s[N_PV + i] + pv
+    if s[N_CUTOFF] == 0.0 and s[N_H] < c[C_CUTOFF_H]:
+        end_dvdm(s, beams)
 
-    def _single_beam_correct(self, beam: int) -> bool:
-        """Degraded mode (fewer than three beams with lock): one beam at a time.
 
-        Height from the beam's ground point and the estimated ground gradient; velocity by a scalar
-        update along the beam. Each sample is used once, so no correlation inflation.
-        """
-        cfg = self.config
-        _, d, rho, vel, _, _ = self._beams[beam]
-        gx, gy = self._grad
-        h_meas = -rho * (d[2] - gx * d[0] - gy * d[1])
-        if not h_meas > 0.0:
-            self.n_rejected += 1
-            return False
-        self._single = True
-        sig_r = cfg.dvdm_range_noise_m + cfg.dvdm_range_noise_fraction * rho
-        e_h = sig_r * h_meas / rho
-        r_h = e_h * e_h + self._p_g * rho * rho * (d[0] * d[0] + d[1] * d[1])
-        k_h = self._p_h / (self._p_h + r_h)
-        self._h += k_h * (h_meas - self._h)
-        self._p_h *= 1.0 - k_h
-        v, p = self._v, self._p_v
-        innov = vel - (d[0] * v[0] + d[1] * v[1] + d[2] * v[2])
-        s = (d[0] * d[0] * p[0] + d[1] * d[1] * p[1] + d[2] * d[2] * p[2]
-             + cfg.dvdm_velocity_noise_m_s * cfg.dvdm_velocity_noise_m_s)
-        for i in range(3):
-            k = p[i] * d[i] / s
-            v[i] += k * innov
-            p[i] -= k * d[i] * p[i]
-        self._t_fix = self._t
-        self.n_single += 1
-        if self._h < cfg.dvdm_cutoff_height_m:
-            self._end_dvdm()
-        return True
+@flight_function
+def correct_dvdm(s, beams, c, beam, range_m, velocity_m_s, valid):
+    """DVDM step (steps 3-6) for one polled beam; True when a correction was applied.
 
-    def _solve_and_correct(self) -> bool:
-        cfg = self.config
-        r, acc = self._r, self._dv_acc
-        rows, rhs, pts, rho_sum = [], [], [], 0.0
-        for _, d, rho, vel, r_i, acc_i in self._beams:
-            rows.append(d)
-            rhs.append(vel + d[0] * (acc[0] - acc_i[0]) + d[1] * (acc[1] - acc_i[1])
-                       + d[2] * (acc[2] - acc_i[2]))
-            pts.append((rho * d[0] - (r[0] - r_i[0]), rho * d[1] - (r[1] - r_i[1]),
-                        rho * d[2] - (r[2] - r_i[2])))
-            rho_sum += rho
-        fix = solve_fix(rows, rhs, pts, cfg.max_slope_rad)
-        if fix is None:
-            self.n_rejected += 1
-            return False
-        v_meas, h_meas, (nx, ny, nz), inv = fix
-        self.last_fix = (self._t, h_meas, tuple(v_meas))
-        g1, g2, g3 = pts
-        # gains: scalar Kalman filter per channel
-        dt_fix = min(self._t - self._t_fix, self._max_age_s)
-        rho_mean = rho_sum / 3.0
-        sig_r = cfg.dvdm_range_noise_m + cfg.dvdm_range_noise_fraction * rho_mean
-        cos_v = min(1.0, max(0.1, h_meas / rho_mean))
-        r_h = cfg.dvdm_correlation_factor * sig_r * sig_r * cos_v * cos_v / 3.0
-        k_h = self._p_h / (self._p_h + r_h)
-        self._h += k_h * (h_meas - self._h)
-        self._p_h *= 1.0 - k_h
-        sig_v2 = cfg.dvdm_correlation_factor * (cfg.dvdm_velocity_noise_m_s
-                                                 * cfg.dvdm_velocity_noise_m_s)
-        for i in range(3):
-            r_v = sig_v2 * (inv[i][0] * inv[i][0] + inv[i][1] * inv[i][1] + inv[i][2] * inv[i][2])
-            k_v = self._p_v[i] / (self._p_v[i] + r_v)
-            self._v[i] += k_v * (v_meas[i] - self._v[i])
-            self._p_v[i] *= 1.0 - k_v
-        # ground gradient: least-squares slope variance 2 sigma_z^2 / sum |g_i - g_mean|^2
-        cx, cy = (g1[0] + g2[0] + g3[0]) / 3.0, (g1[1] + g2[1] + g3[1]) / 3.0
-        spread = 0.0
-        for g in pts:
-            spread += (g[0] - cx) * (g[0] - cx) + (g[1] - cy) * (g[1] - cy)
-        self._p_g += cfg.gradient_process_noise_1_s * dt_fix
-        r_g = 2.0 * r_h * 3.0 / max(spread, 1e-6)
-        k_g = self._p_g / (self._p_g + r_g)
-        self._grad[0] += k_g * (-nx / nz - self._grad[0])
-        self._grad[1] += k_g * (-ny / nz - self._grad[1])
-        self._p_g *= 1.0 - k_g
-        self._t_fix = self._t
-        self.n_fixes += 1
-        if self._h < cfg.dvdm_cutoff_height_m:
-            self._end_dvdm()
-        return True
+    A beam without lock, or with a non-finite or non-positive range, is dropped from the store.
+    """
+    if s[N_CUTOFF] != 0.0 or not 0 <= beam <= 2:
+        return False
+    if not (valid and math.isfinite(range_m) and math.isfinite(velocity_m_s)
+            and range_m > 0.0):
+        beams[beam, B_VALID] = 0.0
+        return False
+    q0, q1, q2, q3 = s[N_Q], s[N_Q + 1], s[N_Q + 2], s[N_Q + 3]
+    x, y, z = c[C_D_B + 3 * beam], c[C_D_B + 3 * beam + 1], c[C_D_B + 3 * beam + 2]
+    b = beams[beam]
+    b[B_D] = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * x + 2 * (q1 * q2 - q0 * q3) * y
+              + 2 * (q1 * q3 + q0 * q2) * z)
+    b[B_D + 1] = (2 * (q1 * q2 + q0 * q3) * x + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * y
+                  + 2 * (q2 * q3 - q0 * q1) * z)
+    b[B_D + 2] = (2 * (q1 * q3 - q0 * q2) * x + 2 * (q2 * q3 + q0 * q1) * y
+                  + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * z)
+    b[B_VALID], b[B_T], b[B_RHO], b[B_VEL] = 1.0, s[N_T], range_m, velocity_m_s
+    for i in range(3):
+        b[B_R + i] = s[N_R + i]
+        b[B_ACC + i] = s[N_ACC + i]
+    oldest = s[N_T] - c[C_MAX_AGE] - 1e-9
+    missing = False
+    for i in range(3):
+        if beams[i, B_VALID] != 0.0 and beams[i, B_T] < oldest:
+            beams[i, B_VALID] = 0.0
+        if beams[i, B_VALID] == 0.0:
+            missing = True
+    if missing:
+        if s[N_T] - max(s[N_TFIX], s[N_T0]) > c[C_MAX_AGE] or s[N_SINGLE] != 0.0:
+            return _single_beam_correct(s, beams, c, beam)
+        return False
+    s[N_SINGLE] = 0.0
+    return _solve_and_correct(s, beams, c)
 
-    # ---- output ----------------------------------------------------------------------------
-    @property
-    def dvdm_active(self) -> bool:
-        """True while DVDM corrections are being applied."""
-        return not self._cutoff and self._t - self._t_fix <= self._max_age_s
 
-    @property
-    def dvdm_cutoff(self) -> bool:
-        """True once DVDM use has ended (latched)."""
-        return self._cutoff
+@flight_function
+def _single_beam_correct(s, beams, c, beam):
+    b = beams[beam]
+    d0, d1, d2 = b[B_D], b[B_D + 1], b[B_D + 2]
+    rho, vel = b[B_RHO], b[B_VEL]
+    gx, gy = s[N_GRAD], s[N_GRAD + 1]
+    h_meas = -rho * (d2 - gx * d0 - gy * d1)
+    if not h_meas > 0.0:
+        s[N_REJECTED] += 1.0
+        return False
+    s[N_SINGLE] = 1.0
+    sig_r = c[C_RANGE_NOISE] + c[C_RANGE_FRACTION] * rho
+    e_h = sig_r * h_meas / rho
+    r_h = e_h * e_h + s[N_PG] * rho * rho * (d0 * d0 + d1 * d1)
+    k_h = s[N_PH] / (s[N_PH] + r_h)
+    s[N_H] += k_h * (h_meas - s[N_H])
+    s[N_PH] *= 1.0 - k_h
+    innov = vel - (d0 * s[N_V] + d1 * s[N_V + 1] + d2 * s[N_V + 2])
+    vn = c[C_VEL_NOISE]
+    sv = (d0 * d0 * s[N_PV] + d1 * d1 * s[N_PV + 1] + d2 * d2 * s[N_PV + 2] + vn * vn)
+    for i in range(3):
+        di = b[B_D + i]
+        p = s[N_PV + i]
+        k = p * di / sv
+        s[N_V + i] += k * innov
+        s[N_PV + i] = p - k * di * p
+    s[N_TFIX] = s[N_T]
+    s[N_SINGLES] += 1.0
+    if s[N_H] < c[C_CUTOFF_H]:
+        end_dvdm(s, beams)
+    return True
 
-    @property
-    def r_L_m(self) -> np.ndarray:
-        """[m] (3,) inertial position estimate in L (not corrected by the DVDM)."""
-        return np.array(self._r)
 
-    @property
-    def ground_gradient_L(self) -> tuple[float, float]:
-        """[-] estimated (dz/dx, dz/dy) of the ground."""
-        return self._grad[0], self._grad[1]
-
-    def state(self) -> NavState:
-        """Return the navigation array at the current time."""
-        v = self._v
-        return NavState(self._h, v[2], v[0], v[1], np.array(self._q), np.array(self._w),
-                        self._t, self.dvdm_active, self._cutoff)
+@flight_function
+def _solve_and_correct(s, beams, c):
+    rows = np.empty((3, 3))
+    rhs = np.empty(3)
+    pts = np.empty((3, 3))
+    rho_sum = 0.0
+    for i in range(3):
+        b = beams[i]
+        d0, d1, d2 = b[B_D], b[B_D + 1], b[B_D + 2]
+        rows[i, 0], rows[i, 1], rows[i, 2] = d0, d1, d2
+        rhs[i] = (b[B_VEL] + d0 * (s[N_ACC] - b[B_ACC]) + d1 * (s[N_ACC + 1] - b[B_ACC + 1])
+                  + d2 * (s[N_ACC + 2] - b[B_ACC + 2]))
+        rho = b[B_RHO]
+        pts[i, 0] = rho * d0 - (s[N_R] - b[B_R])
+        pts[i, 1] = rho * d1 - (s[N_R + 1] - b[B_R + 1])
+        pts[i, 2] = rho * d2 - (s[N_R + 2] - b[B_R + 2])
+        rho_sum += rho
+    inv = np.empty((3, 3))
+    v = np.empty(3)
+    normal = np.empty(3)
+    h_meas = solve(rows, rhs, pts, c[C_MAX_SLOPE], inv, v, normal)
+    if math.isnan(h_meas):
+        s[N_REJECTED] += 1.0
+        return False
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    dt_fix = min(s[N_T] - s[N_TFIX], c[C_MAX_AGE])
+    rho_mean = rho_sum / 3.0
+    sig_r = c[C_RANGE_NOISE] + c[C_RANGE_FRACTION] * rho_mean
+    cos_v = min(1.0, max(0.1, h_meas / rho_mean))
+    r_h = c[C_CORRELATION] * sig_r * sig_r * cos_v * cos_v / 3.0
+    k_h = s[N_PH] / (s[N_PH] + r_h)
+    s[N_H] += k_h * (h_meas - s[N_H])
+    s[N_PH] *= 1.0 - k_h
+    sig_v2 = c[C_CORRELATION] * (c[C_VEL_NOISE] * c[C_VEL_NOISE])
+    for i in range(3):
+        r_v = sig_v2 * (inv[i, 0] * inv[i, 0] + inv[i, 1] * inv[i, 1] + inv[i, 2] * inv[i, 2])
+        k_v = s[N_PV + i] / (s[N_PV + i] + r_v)
+        s[N_V + i] += k_v * (v[i] - s[N_V + i])
+        s[N_PV + i] *= 1.0 - k_v
+    cx = (pts[0, 0] + pts[1, 0] + pts[2, 0]) / 3.0
+    cy = (pts[0, 1] + pts[1, 1] + pts[2, 1]) / 3.0
+    spread = 0.0
+    for i in range(3):
+        spread += (pts[i, 0] - cx) * (pts[i, 0] - cx) + (pts[i, 1] - cy) * (pts[i, 1] - cy)
+    s[N_PG] += c[C_GPN] * dt_fix
+    r_g = 2.0 * r_h * 3.0 / max(spread, 1e-6)
+    k_g = s[N_PG] / (s[N_PG] + r_g)
+    s[N_GRAD] += k_g * (-nx / nz - s[N_GRAD])
+    s[N_GRAD + 1] += k_g * (-ny / nz - s[N_GRAD + 1])
+    s[N_PG] *= 1.0 - k_g
+    s[N_TFIX] = s[N_T]
+    s[N_FIXES] += 1.0
+    if s[N_H] < c[C_CUTOFF_H]:
+        end_dvdm(s, beams)
+    return True

@@ -1,127 +1,193 @@
 """The onboard computer: navigation, UPR, C_1/C_2/C_3, touch sensors and TMI, once per cycle.
 
-The simulator hands it what the sensors give (IMU increments every cycle, a DVDM beam when one
-was polled, the touch-sensor states) and applies the commands it returns. Everything it tunes
-comes from one :class:`~gnc.gains.GainSet`.
+The flight loop hands it what the sensors give (IMU increments every cycle, a DVDM beam when one
+was polled, the touch-sensor states) and applies the commands it returns (layout ``M_*``).
+Everything it tunes comes from one :class:`~gnc.gains.GainSet`, packed by
+:func:`gnc.gains_array.pack_gains`. Written once (:mod:`gnc.jit`): :func:`onboard_cycle` is the
+flight software, compiled for campaigns, uncompiled for reading and coverage.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from typing import NamedTuple
 
 import numpy as np
 
-from .control import C1, C3, OFF
+from .control import K_ER, K_SIZE, K_STARTED, K_TILT, K_VN_PR, c1_cycle, c3_cycle, c3_start
 from .gains import GainSet
-from .guidance import Upr
-from .navigation import Navigation, NavigationConfig, NavState
-from .telemetry import Telemetry
+from .gains_array import pack_gains
+from .guidance import (
+    U_DT_IT,
+    U_DT_TR,
+    U_DV,
+    U_IP,
+    U_MODE_T,
+    U_V_PR,
+    intense_braking_forecast,
+    new_upr,
+    upr_cycle,
+)
+from .jit import flight_function
+from .navigation import (
+    N_CUTOFF,
+    N_FIXES,
+    N_H,
+    N_Q,
+    N_REJECTED,
+    N_SINGLES,
+    N_V,
+    N_W,
+    NavigationConfig,
+    correct_dvdm,
+    dvdm_active,
+    new_navigation,
+    propagate,
+)
+from .telemetry import (
+    T_DT_IT,
+    T_DT_TR,
+    T_DV,
+    T_DVDM,
+    T_ENGINE_ON,
+    T_ER,
+    T_FIXES,
+    T_H,
+    T_IP,
+    T_LTE_BITS,
+    T_Q,
+    T_REJECTED,
+    T_SEPARATE,
+    T_SINGLE,
+    T_STOP,
+    T_T,
+    T_TCC1,
+    T_TCC2,
+    T_TCD,
+    T_TILT_PR,
+    T_V_PR,
+    T_VN_PR,
+    T_VR,
+    T_VX,
+    T_VY,
+    T_W,
+)
+
+# onboard state: onboard time, "Stop" latched, touch map stored, the (4, 2) map
+O_T, O_STOPPED, O_HAS_MAP, O_MAP = 0, 1, 2, 3
+O_SIZE = 11
+# commands: TCD, TCC1, TCC2 [rad], engine on, LTE 1..8 levels, separation, "Stop"
+M_TCD, M_TCC1, M_TCC2, M_ENGINE_ON, M_LTE, M_SEPARATE, M_STOP = 0, 1, 2, 3, 4, 12, 13
+M_SIZE = 14
 
 
-@dataclass(frozen=True)
-class Commands:
-    """Drive and valve commands of one control cycle."""
+class OnboardState(NamedTuple):
+    """The arrays of one flight of the onboard software (each block's layout in its module)."""
 
-    tcd_cmd_rad: float
-    tcc1_cmd_rad: float
-    tcc2_cmd_rad: float
-    engine_on: bool
-    lte: tuple[float, ...]
-    separate: bool
-    """Casing-and-parachute separation commanded (from ip = 8 on)."""
-    stop: bool
-    """Engine "Stop" from the touch sensors."""
+    onboard: np.ndarray
+    """(O_SIZE,) onboard time, "Stop" latch, touch map."""
+    nav_constants: np.ndarray
+    nav: np.ndarray
+    nav_beams: np.ndarray
+    upr: np.ndarray
+    c3: np.ndarray
+    c1_timers: np.ndarray
+    gains: np.ndarray
+    """Packed gains (:func:`gnc.gains_array.pack_gains`)."""
+
+    def copy(self) -> OnboardState:
+        """Return an independent copy (a flight mutates its state)."""
+        return OnboardState(*(a.copy() for a in self))
 
 
-class OnboardSoftware:
-    """One flight of the onboard software.
+def new_onboard(gains: GainSet, nav_config: NavigationConfig, q_LB0, r_L0, v_L0, h0_m: float,
+                ip0: int = 6, t0_s: float = 0.0) -> OnboardState:
+    """Onboard state at start: the navigation's initial estimate and the mode ip0 (1, 6 or 8)."""
+    nc, ns, beams = new_navigation(nav_config, q_LB0, r_L0, v_L0, h0_m, t0_s)
+    o = np.zeros(O_SIZE)
+    o[O_T] = t0_s
+    return OnboardState(o, nc, ns, beams, new_upr(ip0, t0_s), np.zeros(K_SIZE), np.zeros(8),
+                        pack_gains(gains))
 
-    Parameters
-    ----------
-    gains
-        The gain set.
-    nav_config
-        Navigation constants.
-    nav_init
-        ``(q_LB0, r_L0, v_L0, h0_m)``: the navigation's initial estimate.
-    t0_s
-        [s] onboard time at start.
-    ip0
-        Mode at start: 1 (parachute deployment), 6 (under the parachute) or 8 (just separated).
-    dt_s
-        [s] control cycle (paper: 5-10 ms).
+
+@flight_function
+def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, range_m,
+                  velocity_m_s, valid, touch, dt, cmd, tm):
+    """Run one control cycle: commands into ``cmd`` (``M_*``), the TMI row into ``tm``.
+
+    ``o``, ``ns``/``beams``, ``us``, ``ks``, ``timers``: onboard, navigation, UPR, C_3 and C_1
+    states (:class:`OnboardState`); ``nc`` navigation constants; ``g`` packed gains;
+    ``dtheta``, ``dv`` (3,) IMU increments [rad], [m/s]; ``poll`` True when a DVDM beam was
+    polled (``beam, range_m, velocity_m_s, valid``); ``touch`` (8,) touch-sensor states
+    (support-major, 1.0 on contact), armed when DVDM use ends: "Stop" on any change of the map.
     """
-
-    def __init__(self, gains: GainSet, nav_config: NavigationConfig, nav_init, t0_s: float = 0.0,
-                 ip0: int = 6, dt_s: float = 0.01):
-        q0, r0, v0, h0 = nav_init
-        self.gains = gains
-        self.dt_s = dt_s
-        self.t_s = t0_s
-        self.nav = Navigation(nav_config, q0, r0, v0, t0_s=t0_s, h0_m=h0)
-        self.upr = Upr(gains, t0_s=t0_s, ip0=ip0)
-        self.c1 = C1(gains)
-        self.c3 = C3(gains)
-        self.telemetry = Telemetry()
-        self._touch_map: np.ndarray | None = None
-        self.stopped = False
-
-    def cycle(self, dtheta_B, dv_B, dvdm_sample=None, touch_state=None) -> Commands:
-        """Run one control cycle.
-
-        Parameters
-        ----------
-        dtheta_B, dv_B
-            [rad], [m/s] IMU increments over the last cycle.
-        dvdm_sample
-            ``(beam, range_m, velocity_m_s, valid)`` of the beam polled this cycle, or None.
-        touch_state
-            (4, 2) bool touch-sensor states, or None.
-        """
-        dt = self.dt_s
-        self.t_s += dt
-        self.nav.propagate(dtheta_B, dv_B, dt)
-        if dvdm_sample is not None and self.upr.ip >= 5:  # DVDM in measurement mode from ip 5
-            self.nav.correct_dvdm(*dvdm_sample)
-        nav = self.nav.state()
-        self._touch(nav, touch_state)
-
-        g = self.upr.cycle(self.t_s, nav.h_nav, nav.Vr_nav, dt, self.nav.n_fixes > 0)
-        if self.stopped:
-            cmd = Commands(g.tcd_cmd_rad, 0.0, 0.0, False, OFF, True, True)
-            att = None
-        elif g.loops_closed:
-            if not self.c3.started:
-                self.c3.start(nav.Vx_nav, nav.Vy_nav)
-            t9 = self.upr.mode_times_s[9]
-            dt_it = self.upr.intense_braking_forecast_s(nav.h_nav, nav.Vr_nav)
-            att = self.c3.cycle(g.ip, self.t_s - t9, dt_it, nav.Vx_nav, nav.Vy_nav,
-                                tuple(nav.Q_nav), nav.W_nav, dt)
-            cmd = Commands(g.tcd_cmd_rad, att.tcc1_cmd_rad, att.tcc2_cmd_rad, True, att.lte,
-                           True, False)
+    o[O_T] += dt
+    t_s = o[O_T]
+    propagate(ns, beams, nc, dtheta[0], dtheta[1], dtheta[2], dv[0], dv[1], dv[2], dt)
+    if poll and us[U_IP] >= 5:  # DVDM in measurement mode from ip 5
+        correct_dvdm(ns, beams, nc, beam, range_m, velocity_m_s, valid)
+    h, vr, vx, vy = ns[N_H], ns[N_V + 2], ns[N_V], ns[N_V + 1]
+    if o[O_STOPPED] == 0.0 and ns[N_CUTOFF] != 0.0:  # touch sensors armed
+        if o[O_HAS_MAP] == 0.0:
+            o[O_HAS_MAP] = 1.0
+            for i in range(8):
+                o[O_MAP + i] = touch[i]
         else:
-            lte = self.c1.cycle(float(nav.W_nav[0]), dt) if g.ip >= 4 else OFF  # C_1 from ip 4
-            cmd = Commands(g.tcd_cmd_rad, 0.0, 0.0, g.engine_on, lte, g.separate, False)
-            att = None
-        self.telemetry.record(self.t_s, g, nav, att, cmd)
-        return cmd
+            for i in range(8):
+                if touch[i] != o[O_MAP + i]:
+                    o[O_STOPPED] = 1.0
 
-    def _touch(self, nav: NavState, touch_state) -> None:
-        """Touch-sensor processing: armed when DVDM use ends, "Stop" on any change of the map."""
-        if touch_state is None or self.stopped or not nav.dvdm_cutoff:
-            return
-        state = np.asarray(touch_state, dtype=bool)
-        if self._touch_map is None:
-            self._touch_map = state.copy()
-        elif np.any(state != self._touch_map):
-            self.stopped = True
+    cmd[M_TCD] = upr_cycle(us, g, t_s, h, vr, dt, ns[N_FIXES] > 0)
+    ip = int(us[U_IP])
+    closed = False
+    if o[O_STOPPED] != 0.0:
+        cmd[M_TCC1] = cmd[M_TCC2] = 0.0
+        cmd[M_ENGINE_ON] = 0.0
+        for j in range(8):
+            cmd[M_LTE + j] = 0.0
+        cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0
+    elif ip >= 9:
+        closed = True
+        if ks[K_STARTED] == 0.0:
+            c3_start(ks, g, vx, vy)
+        t9 = us[U_MODE_T + 9]
+        dt_it = intense_braking_forecast(g, h, vr)
+        c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)
+        cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0, 0.0
+    else:
+        if ip >= 4:  # C_1 from the "Damping" flag
+            c1_cycle(timers, g, ns[N_W], dt, cmd)
+        else:
+            for j in range(8):
+                cmd[M_LTE + j] = 0.0
+        cmd[M_TCC1] = cmd[M_TCC2] = 0.0
+        cmd[M_ENGINE_ON] = 1.0 if ip >= 7 else 0.0
+        cmd[M_SEPARATE] = 1.0 if ip >= 8 else 0.0
+        cmd[M_STOP] = 0.0
+    _telemetry_row(o, ns, nc, us, ks, cmd, closed, tm)
 
-    @property
-    def ip(self) -> int:
-        """Current mode flag."""
-        return self.upr.ip
 
-    def state(self) -> NavState:
-        """Return the navigation array now."""
-        return self.nav.state()
-
+@flight_function
+def _telemetry_row(o, ns, nc, us, ks, cmd, closed, tm):
+    """Write the TMI row of this cycle (:mod:`gnc.telemetry`); C_3's columns NaN unless it ran."""
+    tm[T_T], tm[T_IP], tm[T_H] = o[O_T], us[U_IP], ns[N_H]
+    tm[T_VR], tm[T_VX], tm[T_VY] = ns[N_V + 2], ns[N_V], ns[N_V + 1]
+    for i in range(4):
+        tm[T_Q + i] = ns[N_Q + i]
+    for i in range(3):
+        tm[T_W + i] = ns[N_W + i]
+    tm[T_DVDM] = 1.0 if dvdm_active(ns, nc) else 0.0
+    tm[T_V_PR], tm[T_DV], tm[T_DT_TR], tm[T_DT_IT] = us[U_V_PR], us[U_DV], us[U_DT_TR], us[U_DT_IT]
+    for i in range(2):
+        tm[T_VN_PR + i] = ks[K_VN_PR + i] if closed else math.nan
+        tm[T_TILT_PR + i] = ks[K_TILT + i] if closed else math.nan
+    for i in range(3):
+        tm[T_ER + i] = ks[K_ER + i] if closed else math.nan
+    tm[T_TCD], tm[T_TCC1], tm[T_TCC2] = cmd[M_TCD], cmd[M_TCC1], cmd[M_TCC2]
+    tm[T_ENGINE_ON], tm[T_SEPARATE], tm[T_STOP] = cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP]
+    bits = 0
+    for j in range(8):
+        if cmd[M_LTE + j] != 0.0:
+            bits += 1 << j
+    tm[T_LTE_BITS] = bits
+    tm[T_FIXES], tm[T_REJECTED], tm[T_SINGLE] = ns[N_FIXES], ns[N_REJECTED], ns[N_SINGLES]

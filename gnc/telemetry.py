@@ -1,9 +1,12 @@
-"""TMI: the telemetry array, one row per control cycle."""
+"""TMI: the telemetry array, one row per control cycle, as the onboard software writes it.
+
+:func:`gnc.onboard.onboard_cycle` fills one row (layout ``T_*`` = :data:`COLUMNS`) every cycle;
+the flight loop keeps the rows when it records. :class:`Telemetry` only names and writes them.
+"""
 
 from __future__ import annotations
 
 import io
-import math
 import os
 
 import numpy as np
@@ -16,45 +19,36 @@ COLUMNS = (
     "dvdm_active", "V_pr_m_s", "dV_m_s", "dt_tr_s", "dt_it_s", "Vnx_pr_m_s", "Vny_pr_m_s",
     "tilt_pr_x_rad", "tilt_pr_y_rad", "Er_x_rad", "Er_y_rad", "Er_z_rad",
     "tcd_cmd_rad", "tcc1_cmd_rad", "tcc2_cmd_rad", "engine_on", "separate", "stop", "lte_bits",
+    "dvdm_fixes", "dvdm_rejected", "dvdm_single",
 )
+(T_T, T_IP, T_H, T_VR, T_VX, T_VY, T_Q, T_W, T_DVDM, T_V_PR, T_DV, T_DT_TR, T_DT_IT, T_VN_PR,
+ T_TILT_PR, T_ER, T_TCD, T_TCC1, T_TCC2, T_ENGINE_ON, T_SEPARATE, T_STOP, T_LTE_BITS, T_FIXES,
+ T_REJECTED, T_SINGLE) = (0, 1, 2, 3, 4, 5, 6, 10, 13, 14, 15, 16, 17, 18, 20, 22, 25, 26, 27, 28,
+                          29, 30, 31, 32, 33, 34)
+T_SIZE = len(COLUMNS)
+assert COLUMNS[T_SINGLE] == "dvdm_single" and COLUMNS[T_ER] == "Er_x_rad"
 
 
 class Telemetry:
-    """Rows of the TMI array, appended once per cycle."""
+    """The TMI rows of one flight (``(n_cycles, T_SIZE)``; NaN where a block was not running)."""
 
-    def __init__(self) -> None:
-        self._rows: list[tuple] = []
-
-    def record(self, t_s, g, nav, att, cmd) -> None:
-        """Append one cycle: UPR output ``g``, NavState, C_3 output (or None), Commands."""
-        nan = math.nan
-        if att is None:
-            program = (nan, nan, nan, nan, nan, nan, nan)
-        else:
-            program = (*att.vn_pr_m_s, *att.tilt_pr_rad, *att.er_B_rad)
-        bits = sum(1 << j for j, on in enumerate(cmd.lte) if on)
-        q, w = nav.Q_nav, nav.W_nav
-        self._rows.append((
-            t_s, g.ip, nav.h_nav, nav.Vr_nav, nav.Vx_nav, nav.Vy_nav, q[0], q[1], q[2], q[3],
-            w[0], w[1], w[2], float(nav.dvdm_active), g.v_pr_m_s, g.dv_m_s, g.dt_tr_s, g.dt_it_s,
-            *program, cmd.tcd_cmd_rad, cmd.tcc1_cmd_rad, cmd.tcc2_cmd_rad, float(cmd.engine_on),
-            float(cmd.separate), float(cmd.stop), bits,
-        ))
+    def __init__(self, rows: np.ndarray):
+        self._rows = np.asarray(rows, dtype=float).reshape(-1, T_SIZE)
 
     def __len__(self) -> int:
         return len(self._rows)
 
     def array(self) -> np.ndarray:
         """(n_cycles, len(COLUMNS)) float array."""
-        return np.array(self._rows, dtype=float).reshape(-1, len(COLUMNS))
+        return self._rows
 
     def column(self, name: str) -> np.ndarray:
         """One column by name."""
-        return self.array()[:, COLUMNS.index(name)]
+        return self._rows[:, COLUMNS.index(name)]
 
     def write_csv(self, path: str | os.PathLike) -> None:
         """Write the array as CSV with a header row, atomically."""
         buf = io.StringIO()
-        np.savetxt(buf, self.array(), delimiter=",", header=",".join(COLUMNS), comments="",
+        np.savetxt(buf, self._rows, delimiter=",", header=",".join(COLUMNS), comments="",
                    fmt="%.9g")
         atomic_write_text(path, buf.getvalue())

@@ -3,9 +3,8 @@
 ``fly_case(config, case_id)`` is the campaign's case function: everything it draws comes from the
 generators of ``case_id`` (:func:`sim.campaign.case_generators`), so a case flies the same on any
 worker and back end, and ``marsbrake simulate --replay RUN_DIR CASE_ID`` re-flies it alone.
-``fly_case`` flies the compiled loop (:mod:`sim.fast_loop`); :func:`fly_case_result` (replays,
-plots) the readable reference :func:`sim.closed_loop.fly`: the same landing, bit for bit
-(``tests/sim/test_fast_loop.py``).
+``fly_case`` flies the one flight loop (:func:`sim.flight.fly`) without recording;
+:func:`fly_case_result` (replays, plots) flies the same case recording its telemetry.
 
 Mapping of the dispersion quantities (``sim/data/dispersions.toml``):
 
@@ -24,17 +23,19 @@ import math
 from functools import lru_cache
 
 import numpy as np
-
 from marsbrake.dynamics import Plant, layout, load_vehicle
 from marsbrake.dynamics.sensors import SensorParams, load_sensors
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.gnc.gains_array import pack_gains
+from marsbrake.gnc.guidance import engine_start_height
+from marsbrake.gnc.telemetry import T_H, T_VR, T_VX, T_VY
 
 from .campaign import CampaignConfig, case_generators
-from .closed_loop import LandingResult, NonFiniteStateError, fly
-from .fast_loop import fly_fast
 from .faults import FaultDraw, draw_faults
+from .flight import Landing, fly
 from .outcome import CaseOutcome, make_outcome
+from .report import NonFiniteStateError
 from .scenario import Scenario
 
 PARACHUTE_LEAD_S = 5.0
@@ -52,9 +53,7 @@ def _world(gains_path, vehicle_path):
 
 def start_height_m(gains: GainSet, vertical_speed_m_s: float) -> float:
     """[m] start height: the engine-start forecast h_tr plus ``PARACHUTE_LEAD_S`` of descent."""
-    v = gains.vertical
-    h_tr = (v.h_k_m + (v.t_max_s + v.dt_tr_s) * vertical_speed_m_s
-            + 0.5 * vertical_speed_m_s**2 / (v.a_pr_m_s2 - v.gravity_m_s2))
+    h_tr = engine_start_height(pack_gains(gains), vertical_speed_m_s)
     return h_tr + PARACHUTE_LEAD_S * vertical_speed_m_s
 
 
@@ -108,7 +107,7 @@ def case_sensors(sensors: SensorParams, d: dict) -> SensorParams:
 
 
 def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, FaultDraw]:
-    """Return the scenario, the arguments of :func:`sim.closed_loop.fly` and the faults of a case.
+    """Return the scenario, the arguments of :func:`sim.flight.fly` and the faults of a case.
 
     Everything is drawn from the case's generators; the noise generator is passed on, fresh.
     """
@@ -125,8 +124,8 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
 
 
 def fly_case_result(config: CampaignConfig,
-                    case_id: int) -> tuple[LandingResult, FaultDraw, Scenario]:
-    """Fly case ``case_id`` of ``config`` through the reference loop.
+                    case_id: int) -> tuple[Landing, FaultDraw, Scenario]:
+    """Fly case ``case_id`` of ``config``, recording its telemetry and trajectory.
 
     Returns the full result (telemetry, trajectory), its faults and its scenario.
     """
@@ -134,39 +133,24 @@ def fly_case_result(config: CampaignConfig,
     return fly(scenario, **kwargs, record=True), faults, scenario
 
 
-def _navigation_error(h_nav_m: float, v_nav_L: np.ndarray, x: np.ndarray,
-                      scenario: Scenario) -> tuple[float, float]:
-    """[m], [m/s] navigation height and velocity errors at touchdown (last TMI row, state)."""
+def _navigation_error(landing: Landing, scenario: Scenario) -> tuple[float, float]:
+    """[m], [m/s] navigation height and velocity errors at touchdown (last TMI row, true state)."""
     terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    h_err = abs(h_nav_m - terrain.height_m(x[0:3]))
-    v_err = float(np.linalg.norm(np.asarray(v_nav_L) - x[3:6]))
+    tm, x = landing.telemetry.array()[-1], landing.x_final
+    h_err = abs(tm[T_H] - terrain.height_m(x[0:3]))
+    v_err = float(np.linalg.norm(tm[[T_VX, T_VY, T_VR]] - x[3:6]))
     return h_err, v_err
 
 
-def reference_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
-    """:func:`fly_case` through the readable reference loop (slow; the benchmark's baseline)."""
-    try:
-        result, faults, scenario = fly_case_result(config, case_id)
-    except NonFiniteStateError as exc:
-        return CaseOutcome.failed(case_id, f"non-finite: {exc}")
-    a = result.telemetry.array()[-1]
-    return _judge(config, case_id, result.report, faults,
-                  lambda: _navigation_error(a[2], a[[4, 5, 3]], result.x[-1], scenario))
-
-
 def fly_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
-    """Fly one case (compiled loop) and judge it against ``config.limits``.
-
-    The campaign's case function; :func:`reference_case` gives the same outcome.
-    """
+    """Fly one case and judge it against ``config.limits``: the campaign's case function."""
     scenario, kwargs, faults = case_inputs(config, case_id)
     try:
-        result = fly_fast(scenario, **kwargs)
+        landing = fly(scenario, **kwargs, record=False)
     except NonFiniteStateError as exc:
         return CaseOutcome.failed(case_id, f"non-finite: {exc}")
-    return _judge(config, case_id, result.report, faults,
-                  lambda: _navigation_error(result.nav_h_m, result.nav_v_L_m_s, result.x,
-                                            scenario))
+    return _judge(config, case_id, landing.report, faults,
+                  lambda: _navigation_error(landing, scenario))
 
 
 def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:

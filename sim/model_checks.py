@@ -10,9 +10,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from marsbrake.dynamics import Plant, VehicleParams, initial_state, layout
-from marsbrake.gnc import TABLE1
+from marsbrake.gnc.lte_table import TABLE1
 
 
 @dataclass(frozen=True)

@@ -10,14 +10,30 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
 from marsbrake.dynamics import layout  # noqa: E402
 from marsbrake.dynamics.frames import tilt_rad  # noqa: E402
 
-from .closed_loop import LandingResult  # noqa: E402
+from .flight import Landing  # noqa: E402
 
 
-def plot_landing(result: LandingResult, path: str | Path, title: str = "") -> None:
+def plot_profile(landing: Landing, ax=None):
+    """Draw height, descent and horizontal speed against time onto ``ax``; return ``ax``."""
+    if ax is None:
+        ax = plt.figure(figsize=(7, 4)).add_subplot()
+    t, x = landing.t_s, landing.x
+    ax.plot(t, x[:, 2], label="height [m]")
+    ax.plot(t, -x[:, 5], label="descent speed [m/s]")
+    ax.plot(t, np.hypot(x[:, 3], x[:, 4]), label="horizontal speed [m/s]")
+    ax.axhline(3.0, color="k", lw=0.5, ls="--", label="3 m/s vertical limit")
+    ax.set_xlabel("t from separation [s]")
+    ax.set_yscale("symlog", linthresh=10.0)
+    ax.set_title(landing.report.cause or "landed within limits")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_landing(result: Landing, path: str | Path, title: str = "") -> None:
     """Draw motion parameters, TCD/TCC angles, thrust, chamber differences and the ground track.
 
     Written to a temporary file and renamed, so that a failed plot leaves no half-written PNG.

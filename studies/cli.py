@@ -11,6 +11,7 @@ import importlib
 import sys
 
 from marsbrake.studies.errors import UsageError
+
 from marsbrake.tomlio import ConfigError
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int

@@ -6,7 +6,6 @@ import argparse
 import math
 
 import numpy as np
-
 from marsbrake.dynamics import load_vehicle
 from marsbrake.sim.model_checks import run_checks
 

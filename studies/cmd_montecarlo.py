@@ -19,6 +19,7 @@ from marsbrake.sim.campaign import (
 from marsbrake.sim.dispersions import load_dispersions
 from marsbrake.sim.faults import parse_faults
 from marsbrake.studies.errors import UsageError
+
 from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"

@@ -7,9 +7,11 @@ import json
 import sys
 
 from marsbrake.gnc.gains import load_gains
-from marsbrake.sim.closed_loop import NonFiniteStateError, fly
+from marsbrake.sim.flight import fly
+from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import load_scenario
 from marsbrake.studies.errors import UsageError
+
 from marsbrake.tomlio import atomic_write_text
 
 

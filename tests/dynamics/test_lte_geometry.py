@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from marsbrake.dynamics import load_vehicle
-from marsbrake.gnc import TABLE1
+from marsbrake.gnc.lte_table import TABLE1
 
 EXPECTED = {
     "table1_nonzero_rows": 26,  # paper, Table 1: 27 rows, one of them all zero

@@ -1,4 +1,4 @@
-"""The GainSet flattened to a float array for the compiled kernels: the one packing place.
+"""The GainSet flattened to a float array for the flight software: the one packing place.
 
 The layout follows the dataclass fields (``GainSet`` tables in order, each table's fields in
 order), so it cannot drift from :mod:`gnc.gains`; the kernels read it through the index constants
@@ -15,7 +15,7 @@ import zlib
 
 import numpy as np
 
-from ..gains import GainSet
+from .gains import GainSet
 
 
 def _leaf_names() -> tuple[str, ...]:
