@@ -92,7 +92,3 @@ C1_W_LOW = index("damping.w_low_rad_s")
 C1_DT_MAX = index("damping.dt_max_s")
 C1_DT_MIN = index("damping.dt_min_s")
 
-
-def segment_base(ip: int) -> int:
-    """Index of the first field of segment ``ip`` (9, 10, 11); the kernels inline the sum."""
-    return SEG9 + (ip - 9) * SEG_N

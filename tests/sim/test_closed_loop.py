@@ -7,7 +7,8 @@ import pytest
 
 from marsbrake.dynamics import layout
 from marsbrake.gnc.telemetry import COLUMNS
-from marsbrake.sim.closed_loop import NonFiniteStateError, fly
+from marsbrake.sim.flight import fly
+from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import load_scenario
 
 # Paper, sec. 3.3 (Figs. 13-17) and the touchdown limits of sec. 3 / DESIGN.md.

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from marsbrake.gnc.gains import load_gains
-from marsbrake.sim.closed_loop import fly
+from marsbrake.sim.flight import fly
 from marsbrake.sim.scenario import load_scenario
 
 G_M = 3.711
