@@ -1,10 +1,9 @@
-"""Throughput of a 6-DoF Monte Carlo campaign (issue 5: 10,000 cases <= 120 s, goal <= 30 s).
+"""Throughput of a 6-DoF Monte Carlo campaign (goal: 10,000 cases <= 27 s on 2 cores).
 
-Prints the campaign's cases/s on the local process pool (compiled loop, ``sim.case:fly_case``)
-beside the cases/s of flying the same cases one at a time through the single-landing path
-(the readable reference ``sim.closed_loop.fly``, as ``marsbrake simulate`` does), their ratio,
-and the numba compile time (cold: an empty cache; warm: loading the cache, as each spawned
-worker does).
+Prints the campaign's cases/s on the local process pool (``sim.case:fly_case``, the one flight
+loop without recording) beside the cases/s of flying the same cases one at a time recording
+their telemetry and trajectory (as ``marsbrake simulate --replay`` does), their ratio, and the
+numba compile time (cold: an empty cache; warm: loading the cache, as each spawned worker does).
 
 Run: .venv/bin/python benchmarks/campaign.py [--n 10000] [--workers 2] [--repeat 1]
 """
@@ -21,10 +20,11 @@ import tempfile
 import time
 
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
-from marsbrake.sim.case import fly_case, reference_case
+from marsbrake.sim.case import fly_case, fly_case_result
 
-_FIRST_CALL = ("import time; t0 = time.perf_counter(); from sim.campaign import CampaignConfig; "
-               "from sim.case import fly_case; t1 = time.perf_counter(); "
+_FIRST_CALL = ("import time; t0 = time.perf_counter(); "
+               "from marsbrake.sim.campaign import CampaignConfig; "
+               "from marsbrake.sim.case import fly_case; t1 = time.perf_counter(); "
                "fly_case(CampaignConfig(n=1, seed=0), 0); t2 = time.perf_counter(); "
                "print(t1 - t0, t2 - t1)")
 
@@ -87,16 +87,16 @@ def main(argv: list[str] | None = None) -> None:
     cpu = statistics.median(cpus)
     rate = a.n / wall
     m = min(a.reference_cases, a.n)
-    ref_rate = serial_rate(reference_case, config, m)
+    ref_rate = serial_rate(fly_case_result, config, m)
     fast_rate = serial_rate(fly_case, config, m)
     t10k = 10_000 / rate
     label = "measured" if a.n == 10_000 else f"extrapolated from n={a.n}"
     print(f"campaign (compiled, {a.workers} workers): {rate:.1f} cases/s "
           f"(median of {a.repeat})")
-    print(f"single-landing path (reference fly, 1 process, {m} cases): {ref_rate:.2f} cases/s")
-    print(f"ratio campaign / single-landing path: {rate / ref_rate:.0f}x "
-          f"(per core, compiled {fast_rate:.0f} cases/s serial: {fast_rate / ref_rate:.0f}x)")
-    print(f"10,000-case wall: {t10k:.1f} s ({label}; issue 5: <= 120 s, goal <= 30 s)")
+    print(f"recorded single-landing path (1 process, {m} cases): {ref_rate:.2f} cases/s")
+    print(f"ratio campaign / recorded path: {rate / ref_rate:.1f}x "
+          f"(serial without recording {fast_rate:.0f} cases/s: {fast_rate / ref_rate:.1f}x)")
+    print(f"10,000-case wall: {t10k:.1f} s ({label}; goal <= 27 s)")
     print(f"workers' CPU time: {cpu / a.n * 1e3:.2f} ms per case; on {a.workers} idle cores "
           f"10,000 cases would take ~{10_000 * cpu / a.n / a.workers:.0f} s (the machine is "
           f"shared: wall / CPU = {wall * a.workers / cpu:.2f})")

@@ -1,4 +1,4 @@
-"""Wall time of one closed-loop 6-DoF landing (issue 3 goal: <= 1 s for ~40 s of flight).
+"""Wall time of one closed-loop 6-DoF landing, recorded as ``marsbrake simulate`` flies it (<= 0.25 s).
 
 Run: .venv/bin/python benchmarks/landing.py   (median of several landings)
 """
@@ -7,7 +7,7 @@ import statistics
 import time
 
 from marsbrake.dynamics import Plant, load_vehicle
-from marsbrake.sim.closed_loop import fly
+from marsbrake.sim.flight import fly
 from marsbrake.sim.scenario import load_scenario
 
 
@@ -19,7 +19,7 @@ def main():
         walls, flight = [], 0.0
         for _ in range(5):
             t0 = time.perf_counter()
-            r = fly(sc, plant=plant, record=False)
+            r = fly(sc, plant=plant)
             walls.append(time.perf_counter() - t0)
             flight = r.report.flight_time_s - min(r.report.mode_times_s.values())
         med = statistics.median(walls)
