@@ -32,14 +32,17 @@ from .jit import flight_function
 from .navigation import (
     N_CUTOFF,
     N_FIXES,
+    N_GATED,
     N_H,
     N_Q,
     N_REJECTED,
     N_SINGLES,
     N_V,
     N_W,
+    NAV_TELEMETRY_SIZE,
     NavigationConfig,
     correct_dvdm,
+    covariance_telemetry,
     dvdm_active,
     new_navigation,
     propagate,
@@ -52,9 +55,12 @@ from .telemetry import (
     T_ENGINE_ON,
     T_ER,
     T_FIXES,
+    T_GATED,
     T_H,
     T_IP,
     T_LTE_BITS,
+    T_NAV_P,
+    T_NAV_P_SIZE,
     T_Q,
     T_REJECTED,
     T_SEPARATE,
@@ -72,6 +78,8 @@ from .telemetry import (
     T_VY,
     T_W,
 )
+
+assert NAV_TELEMETRY_SIZE == T_NAV_P_SIZE
 
 # onboard state: onboard time, "Stop" latched, touch map stored, the (4, 2) map
 O_T, O_STOPPED, O_HAS_MAP, O_MAP = 0, 1, 2, 3
@@ -191,3 +199,5 @@ def _telemetry_row(o, ns, nc, us, ks, cmd, closed, tm):
             bits += 1 << j
     tm[T_LTE_BITS] = bits
     tm[T_FIXES], tm[T_REJECTED], tm[T_SINGLE] = ns[N_FIXES], ns[N_REJECTED], ns[N_SINGLES]
+    covariance_telemetry(ns, nc, tm[T_NAV_P:T_NAV_P + T_NAV_P_SIZE])
+    tm[T_GATED] = ns[N_GATED]

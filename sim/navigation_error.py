@@ -14,6 +14,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from marsbrake.dynamics import layout
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.telemetry import T_H, T_Q, T_VR, T_VX, T_VY
