@@ -206,36 +206,57 @@ def _inject(s, k, innovation):
 
 
 @flight_function
+def doppler_row(s, d0, d1, d2, h):
+    """Doppler measurement of a beam along ``d`` (L): its row into ``h``, the predicted velocity.
+
+    ``V = d_true . v`` with ``d_true = d + phi x d``: the row is ``d`` on ``dv`` and
+    ``d x v_nav`` on ``phi`` (``(phi x d) . v = phi . (d x v)``).
+    """
+    vx, vy, vz = s[N_V], s[N_V + 1], s[N_V + 2]
+    for i in range(E_N):
+        h[i] = 0.0
+    h[E_V], h[E_V + 1], h[E_V + 2] = d0, d1, d2
+    h[E_PHI] = d1 * vz - d2 * vy
+    h[E_PHI + 1] = d2 * vx - d0 * vz
+    h[E_PHI + 2] = d0 * vy - d1 * vx
+    return d0 * vx + d1 * vy + d2 * vz
+
+
+@flight_function
+def range_row(s, d0, d1, d2, rho, h):
+    """Range ``rho`` along ``d`` as a height: its row into ``h``; returns ``h_meas`` [m].
+
+    ``h_meas = -rho (n' . d)`` with the estimated ground ``n' = (-dz/dx, -dz/dy, 1)``; the truth
+    is ``h = -rho (n' . d_true)``, so ``h_meas - h_nav = dh + rho phi . (d x n')``.
+    """
+    gx, gy = s[N_GRAD], s[N_GRAD + 1]
+    for i in range(E_N):
+        h[i] = 0.0
+    h[E_H] = 1.0
+    h[E_PHI] = rho * (d1 + d2 * gy)
+    h[E_PHI + 1] = rho * (-d2 * gx - d0)
+    h[E_PHI + 2] = rho * (d1 * gx - d0 * gy)
+    return -rho * (d2 - gx * d0 - gy * d1)
+
+
+@flight_function
 def correct_beam(s, c, d0, d1, d2, rho, velocity):
     """Doppler and range updates with one beam (direction ``d`` in L); True when one applied.
 
     The beam is rejected whole (``N_REJECTED``) when its ground point is not below the lander
     (``h_meas <= 0``: a beam looking up, Schiaparelli 2016).
     """
-    gx, gy = s[N_GRAD], s[N_GRAD + 1]
-    nd = d2 - gx * d0 - gy * d1
-    h_meas = -rho * nd
+    h = np.zeros(E_N)
+    h_meas = range_row(s, d0, d1, d2, rho, h)
     if not h_meas > 0.0:
         s[N_REJECTED] += 1.0
         return False
     propagate_covariance(s, c)
-    h = np.zeros(E_N)
-    vx, vy, vz = s[N_V], s[N_V + 1], s[N_V + 2]
-    h[E_V], h[E_V + 1], h[E_V + 2] = d0, d1, d2
-    h[E_PHI] = d1 * vz - d2 * vy
-    h[E_PHI + 1] = d2 * vx - d0 * vz
-    h[E_PHI + 2] = d0 * vy - d1 * vx
-    innovation = velocity - (d0 * vx + d1 * vy + d2 * vz)
     vn = c[C_VEL_NOISE]
-    applied = scalar_update(s, c, h, innovation, vn * vn)
-    for i in range(E_N):
-        h[i] = 0.0
-    h[E_H] = 1.0
-    # rho (d x n'), n' = (-gx, -gy, 1)
-    h[E_PHI] = rho * (d1 + d2 * gy)
-    h[E_PHI + 1] = rho * (-d2 * gx - d0)
-    h[E_PHI + 2] = rho * (d1 * gx - d0 * gy)
-    e_h = (c[C_RANGE_NOISE] + c[C_RANGE_FRACTION] * rho) * nd
+    applied = scalar_update(s, c, h, velocity - doppler_row(s, d0, d1, d2, h), vn * vn)
+    h_meas = range_row(s, d0, d1, d2, rho, h)
+    e_h = (c[C_RANGE_NOISE] + c[C_RANGE_FRACTION] * rho) * (d2 - s[N_GRAD] * d0
+                                                            - s[N_GRAD + 1] * d1)
     r_h = e_h * e_h + s[N_PG] * rho * rho * (d0 * d0 + d1 * d1)
     if scalar_update(s, c, h, h_meas - s[N_H], r_h):
         applied = True

@@ -7,6 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from nav_harness import dvdm_sample, f64, imu_sample, nav_view
+
+from marsbrake import tomlio
 from marsbrake.dynamics import Plant, initial_state, load_vehicle, tilted_attitude
 from marsbrake.dynamics import layout as L
 from marsbrake.dynamics.frames import (
@@ -19,9 +22,6 @@ from marsbrake.dynamics.sensors import load_sensors, pack_dvdm, pack_imu
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.dvdm_geometry import solve
 from marsbrake.gnc.navigation import NavigationConfig, correct_dvdm, new_navigation, propagate
-from nav_harness import dvdm_sample, f64, imu_sample, nav_view
-
-from marsbrake import tomlio
 
 G_M_S2 = 3.711
 EXPECTED = {
@@ -45,6 +45,10 @@ EXPECTED = {
     # <= 0.69 m, <= 0.16 m/s; re-measured with the compiled navigation, the same figures as the
     # retired classes: the 0.134 m/s quoted before was stale, seed 4 gives 0.159 m/s)
     "descent_h_m": 1.0,
+    # the same bounds for the ESKF once it has separated the initial velocity error from an
+    # attitude error (the DVDM alone cannot tell them apart; the drift a tilt error makes under
+    # thrust does): measured, seeds 1-6, both terrains, t > 5 s: <= 0.58 m, <= 0.162 m/s
+    "descent_settle_s": {"scalar": 2.0, "eskf": 5.0},
     "descent_v_m_s": 0.2,
     # after the cutoff (10 m, paper 5-15 m) inertial only for ~5-6 s; the test flies seed 1:
     # measured 0.21 m, 0.070 m/s flat, 0.13 m, 0.072 m/s on the slope (the "<= 0.48 m,
@@ -53,7 +57,7 @@ EXPECTED = {
     # not for every seed)
     "after_cutoff_h_m": 0.5,
     # beam 2 lost for good, initial errors 1 m and 0.1 m/s per axis: degraded single-beam mode
-    # (measured, seed 3, t > 2 s: 1.05 m, 0.22 m/s)
+    # (measured, seed 3, t > 2 s: 1.05 m, 0.22 m/s; ESKF, each beam as it comes: 1.15 m, 0.22 m/s)
     "one_beam_lost_h_m": 2.0,
     "one_beam_lost_v_m_s": 0.3,
     "after_cutoff_v_m_s": 0.1,
@@ -63,6 +67,8 @@ VEHICLE = load_vehicle()
 PLANT = Plant(VEHICLE)
 SENSORS = load_sensors()
 CONFIG = NavigationConfig.default()
+SCALAR = dataclasses.replace(CONFIG, filter="scalar")
+CONFIGS = {"scalar": SCALAR, "eskf": CONFIG}
 
 
 def _quat_error_rad(q_true, q_nav) -> float:
@@ -80,8 +86,18 @@ def test_config_default_round_trip_and_matches_truth():
     assert tomlio.from_dict(NavigationConfig, __import__("tomllib").loads(text)) == cfg
     np.testing.assert_allclose(cfg.beam_directions_B, SENSORS.dvdm.beam_directions_B, atol=1e-15)
     assert cfg.dvdm_cutoff_height_m == 10.0 and cfg.gravity_m_s2 == G_M_S2
-    with pytest.raises(tomlio.ConfigError, match="dvdm_cutoff_height_m"):
-        tomlio.from_dict(NavigationConfig, {"dvdm_cutoff_height_m": -1.0})
+    table = tomlio.to_dict(cfg)
+    with pytest.raises(tomlio.ConfigError, match="dvdm_cutoff_height_m: must be > 0"):
+        tomlio.from_dict(NavigationConfig, {**table, "dvdm_cutoff_height_m": -1.0})
+    with pytest.raises(tomlio.ConfigError, match="filter: must be one of scalar, eskf"):
+        tomlio.from_dict(NavigationConfig, {**table, "filter": "kalman"})
+    with pytest.raises(tomlio.ConfigError, match="eskf.gate: unknown key"):
+        tomlio.from_dict(NavigationConfig, {**table, "eskf": {**table["eskf"], "gate": 3.0}})
+    # no code defaults: every key must be in the file
+    for key in ("velocity_sigma0_m_s", "scalar", "eskf"):
+        with pytest.raises(tomlio.ConfigError, match=f"{key}: missing key"):
+            tomlio.from_dict(NavigationConfig, {k: v for k, v in table.items() if k != key})
+    assert cfg.filter == "eskf"
 
 
 # ---- DVDM geometry ------------------------------------------------------------------------
@@ -151,7 +167,7 @@ def _coast(navs, q, w_B, v_L, dt):
 
 # the DVDM noise that navigation assumes, vanishing: the gains go to 1 and a correction takes
 # the three-beam solution whole, so that the state after it is that solution
-TRUSTING = dataclasses.replace(CONFIG, dvdm_range_noise_m=1e-12, dvdm_range_noise_fraction=0.0,
+TRUSTING = dataclasses.replace(SCALAR, dvdm_range_noise_m=1e-12, dvdm_range_noise_fraction=0.0,
                                dvdm_velocity_noise_m_s=1e-12)
 
 
@@ -162,7 +178,7 @@ def test_carry_over_across_polling_pause():
     r0 = np.array([0.0, 0.0, 300.0])
     q = tilted_attitude(math.radians(10.0), 0.5)
     h0 = terrain.height_m(r0)
-    nav = new_navigation(CONFIG, q, r0, v_L, h0_m=h0 + 5.0)  # 5 m initial height error
+    nav = new_navigation(SCALAR, q, r0, v_L, h0_m=h0 + 5.0)  # 5 m initial height error
     # the same flight and samples into a navigation that takes the solution whole: its state
     # after the fix is the three-beam solution itself
     fix = new_navigation(TRUSTING, q, r0, v_L, h0_m=h0 + 5.0)
@@ -190,12 +206,16 @@ def test_carry_over_across_polling_pause():
     assert abs(st.h - terrain.height_m(r0 + v_L * t)) < 4.0
 
 
-def test_invalid_nan_and_stale_samples_are_ignored():
-    nav = new_navigation(CONFIG, Q_LB_UPRIGHT, (0, 0, 500.0), (0, 0, -40.0))
+@pytest.mark.parametrize("filt", ["scalar", "eskf"])
+def test_invalid_nan_and_stale_samples_are_ignored(filt):
+    eskf = filt == "eskf"
+    nav = new_navigation(CONFIGS[filt], Q_LB_UPRIGHT, (0, 0, 500.0), (0, 0, -40.0))
     up = np.array(dcm_from_quat(Q_LB_UPRIGHT)).T @ [0.0, 0.0, G_M_S2 * 0.01]
     _propagate(nav, [0.0, 0.0, 0.0], up, 0.01)
     r = 500.0 / math.cos(math.radians(20.0))
-    assert not _correct(nav, 0, r, 37.6, True)
+    # one beam, the others not yet polled: the scalar filters wait for a three-beam solution (up
+    # to the max age), the ESKF takes each beam as it comes
+    assert _correct(nav, 0, r, 37.6, True) == eskf
     assert not _correct(nav, 1, math.nan, math.nan, False)
     assert not _correct(nav, 2, r, math.nan, True)      # NaN flagged valid: still skipped
     assert not _correct(nav, 1, math.inf, 37.6, True)
@@ -203,7 +223,7 @@ def test_invalid_nan_and_stale_samples_are_ignored():
     st = _view(nav)
     assert math.isfinite(st.h) and np.all(np.isfinite(st.v))
     assert np.all(np.isfinite(st.q)) and np.all(np.isfinite(st.w))
-    assert st.fixes == 0 and not st.active
+    assert st.fixes == 0 and st.active == eskf
     # stale: beam 0 older than 5 polls when beams 1, 2 arrive: no three-beam fix; the degraded
     # single-beam mode corrects with each of them instead
     for _ in range(60):
@@ -212,7 +232,7 @@ def test_invalid_nan_and_stale_samples_are_ignored():
     assert _correct(nav, 1, h_true / math.cos(math.radians(20.0)), 0.0)
     assert _correct(nav, 2, h_true / math.cos(math.radians(20.0)), 0.0)
     st = _view(nav)
-    assert st.fixes == 0 and st.singles == 2 and st.active
+    assert st.fixes == 0 and st.singles == 2 + eskf and st.active
     assert st.h < h_true + 3.0  # pulled towards the beams' height
 
 
@@ -274,7 +294,7 @@ def test_strapdown_follows_tumbling_plant():
     assert turned > EXPECTED["strapdown_min_rotation_deg"]
 
 
-def _descent(seed=1, terrain=Terrain()):
+def _descent(seed=1, terrain=Terrain(), config=CONFIG):
     q0 = tilted_attitude(math.radians(4.0), math.radians(148.0))
     x0 = initial_state(VEHICLE, (0, 0, 800.0), (8.0, -5.0, -40.0), q0, (0.12, 0.0, 0.0),
                        thrust_N=6950.0)
@@ -283,17 +303,18 @@ def _descent(seed=1, terrain=Terrain()):
 
     def factory(x):
         h0 = terrain.height_m(x[L.R_L]) + dh
-        return new_navigation(CONFIG, x[L.Q_LB], x[L.R_L], x[L.V_L] + dv, h0_m=h0)
+        return new_navigation(config, x[L.Q_LB], x[L.R_L], x[L.V_L] + dv, h0_m=h0)
 
     return _fly(factory, x0, 6950.0, 0.02, seed=seed, terrain=terrain)[:2]
 
 
+@pytest.mark.parametrize("filt", ["scalar", "eskf"])
 @pytest.mark.parametrize("terrain", [Terrain(), Terrain(math.radians(10.0), math.radians(45.0))])
-def test_descent_with_dvdm_and_cutoff(terrain):
-    rec, nav = _descent(seed=1, terrain=terrain)
+def test_descent_with_dvdm_and_cutoff(terrain, filt):
+    rec, nav = _descent(seed=1, terrain=terrain, config=CONFIGS[filt])
     t, h_true, h_err = rec[:, 0], rec[:, 1], rec[:, 2]
     v_err, active, cutoff = np.abs(rec[:, 3:6]).max(1), rec[:, 7] > 0, rec[:, 8] > 0
-    m = active & (t > 2.0)
+    m = active & (t > EXPECTED["descent_settle_s"][filt])
     st = _view(nav)
     print(f"descent: DVDM active |h err| max {np.abs(h_err[m]).max():.3f} m, "
           f"|v err| max {v_err[m].max():.3f} m/s; fixes {st.fixes}, rejected {st.rejected}")
@@ -312,13 +333,14 @@ def test_descent_with_dvdm_and_cutoff(terrain):
     assert not _correct(nav, 0, 5.0, 1.0, True)  # DVDM data ignored after the cutoff
 
 
-def test_descent_with_one_beam_lost_for_good():
+@pytest.mark.parametrize("filt", ["scalar", "eskf"])
+def test_descent_with_one_beam_lost_for_good(filt):
     q0 = tilted_attitude(math.radians(4.0), math.radians(148.0))
     x0 = initial_state(VEHICLE, (0, 0, 800.0), (8.0, -5.0, -40.0), q0, (0.12, 0.0, 0.0),
                        thrust_N=6950.0)
 
     def factory(x):
-        return new_navigation(CONFIG, x[L.Q_LB], x[L.R_L], x[L.V_L] + 0.1,
+        return new_navigation(CONFIGS[filt], x[L.Q_LB], x[L.R_L], x[L.V_L] + 0.1,
                               h0_m=x[L.R_L][2] + 1.0)
 
     rec, nav, _ = _fly(factory, x0, 6950.0, 0.02, seed=3, beams_without_lock=(2,))
@@ -332,12 +354,13 @@ def test_descent_with_one_beam_lost_for_good():
     assert v_err[m].max() < EXPECTED["one_beam_lost_v_m_s"]
 
 
-def test_hover_every_poll_forms_a_three_beam_solution():
+@pytest.mark.parametrize("filt", ["scalar", "eskf"])
+def test_hover_every_poll_forms_a_three_beam_solution(filt):
     # hovering at 500 m, upright: after the first two polls (single-beam corrections: no
     # solution for 30 s) every call of correct_dvdm forms a full three-beam solution.
     # (This was test_timing_budget; its per-call timing of the retired Python classes is gone:
     # the speed of the compiled flight software belongs in benchmarks/, not in the tests.)
-    nav = new_navigation(CONFIG, Q_LB_UPRIGHT, (0, 0, 500.0), (0, 0, 0.0))
+    nav = new_navigation(CONFIGS[filt], Q_LB_UPRIGHT, (0, 0, 500.0), (0, 0, 0.0))
     dv = np.array(dcm_from_quat(Q_LB_UPRIGHT)).T @ [0.0, 0.0, G_M_S2 * 0.01]
     dth = np.array([1e-6, -2e-6, 5e-7])
     n = 3000

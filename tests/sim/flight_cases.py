@@ -18,10 +18,10 @@ from collections.abc import Callable
 import numpy as np
 
 from marsbrake.dynamics import Plant, layout, load_vehicle
-from marsbrake.dynamics.sensors import load_sensors
 from marsbrake.dynamics.frames import Q_LB_UPRIGHT, dcm_from_quat
-from marsbrake.gnc.dvdm_geometry import solve
+from marsbrake.dynamics.sensors import load_sensors
 from marsbrake.gnc.control import K_SIZE, c3_start
+from marsbrake.gnc.dvdm_geometry import solve
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.navigation import (
@@ -39,6 +39,7 @@ from marsbrake.sim.scenario import load_scenario
 GAINS, VEHICLE, SENSORS = load_gains(), load_vehicle(), load_sensors()
 PLANT = Plant(VEHICLE)
 NAV = NavigationConfig.default()
+SCALAR = dataclasses.replace(NAV, filter="scalar")  # the paper's navigation filters
 WORST = load_scenario("paper-worst")
 Q_TILTED_120 = (math.cos(math.radians(60)), 0.0, math.sin(math.radians(60)), 0.0)
 
@@ -61,6 +62,11 @@ def _flight(scenario, *, gains=GAINS, vehicle=VEHICLE, sensors=SENSORS, nav=NAV,
 def _imu_dropout(k) -> None:
     """Non-finite IMU samples for 0.2 s (the navigation must hold its last good increments)."""
     k.noise.imu[300:320] = np.nan
+
+
+def _dvdm_outlier(k) -> None:
+    """A Doppler velocity 20 m/s off on one poll: the ESKF's innovation gate rejects it."""
+    k.noise.dvdm[30, 1] = 400.0
 
 
 def _dvdm_garbage(k) -> None:
@@ -88,9 +94,9 @@ def _weak_chamber_p(scenario):
     return p
 
 
-def _hover(q_LB, h_m: float, polls, n_cycles: int = 80):
+def _hover(q_LB, h_m: float, polls, n_cycles: int = 80, nav=NAV):
     """A navigation at rest (IMU reading +g up) polled with ``polls[i] = (beam, range, valid)``."""
-    nc, s, beams = new_navigation(NAV, q_LB, (0, 0, h_m), (0, 0, 0.0), h_m)
+    nc, s, beams = new_navigation(nav, q_LB, (0, 0, h_m), (0, 0, 0.0), h_m)
     g_dt = NAV.gravity_m_s2 * 0.01
     applied = []
     for i in range(n_cycles):
@@ -106,18 +112,21 @@ def _hover(q_LB, h_m: float, polls, n_cycles: int = 80):
 def _navigation_direct() -> dict[str, np.ndarray]:
     """Navigation branches a landing seldom reaches, driven directly: same outputs both ways."""
     out = {}
-    # tilted 120 deg, the beams look up: a single-beam height comes out negative (rejected)
-    s, beams, applied = _hover(Q_TILTED_120, 300.0, [(0, 300.0, True)] * 8)
-    out["looking-up"] = np.concatenate([s, beams.ravel(), applied])
-    # a beam index out of range is ignored
-    nc, s, beams = new_navigation(NAV, Q_LB_UPRIGHT, (0, 0, 300.0), (0, 0, 0.0), 300.0)
-    out["no-such-beam"] = np.array([float(correct_dvdm(s, beams, nc, 7, 300.0, 0.0, True))])
-    # corrections that take the height below the DVDM cut-off end DVDM use: three beams, one beam
-    slant = 4.0 / math.cos(NAV.dvdm_beam_cant_rad)
-    s, beams, applied = _hover(Q_LB_UPRIGHT, 10.5, [(i % 3, slant, True) for i in range(8)])
-    out["fix-below-cutoff"] = np.concatenate([s, beams.ravel(), applied])
-    s, beams, applied = _hover(Q_LB_UPRIGHT, 10.5, [(0, slant, True)] * 8)
-    out["single-beam-below-cutoff"] = np.concatenate([s, beams.ravel(), applied])
+    for label, nav in (("", NAV), ("scalar-", SCALAR)):
+        # tilted 120 deg, the beams look up: a single-beam height comes out negative (rejected)
+        s, beams, applied = _hover(Q_TILTED_120, 300.0, [(0, 300.0, True)] * 8, nav=nav)
+        out[label + "looking-up"] = np.concatenate([s, beams.ravel(), applied])
+        # a beam index out of range is ignored
+        nc, s, beams = new_navigation(nav, Q_LB_UPRIGHT, (0, 0, 300.0), (0, 0, 0.0), 300.0)
+        out[label + "no-such-beam"] = np.array([float(correct_dvdm(s, beams, nc, 7, 300.0, 0.0,
+                                                                   True))])
+        # corrections that take the height below the DVDM cut-off end DVDM use: three beams, one
+        slant = 4.0 / math.cos(NAV.dvdm_beam_cant_rad)
+        s, beams, applied = _hover(Q_LB_UPRIGHT, 10.5, [(i % 3, slant, True) for i in range(8)],
+                                   nav=nav)
+        out[label + "fix-below-cutoff"] = np.concatenate([s, beams.ravel(), applied])
+        s, beams, applied = _hover(Q_LB_UPRIGHT, 10.5, [(0, slant, True)] * 8, nav=nav)
+        out[label + "single-beam-below-cutoff"] = np.concatenate([s, beams.ravel(), applied])
     # DVDM geometry: degenerate beams, a ground plane above the lander; the upright program
     inv, v, normal = np.empty((3, 3)), np.empty(3), np.empty(3)
     degenerate = np.array([[0.0, 0.0, -1.0]] * 3)
@@ -162,13 +171,20 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
     return {
         "paper-worst": lambda: _flight(WORST),
         "paper-withdrawal": lambda: _flight(load_scenario("paper-withdrawal")),
+        "scalar-paper-worst": lambda: _flight(WORST, nav=SCALAR),
+        "scalar-dvdm-beam-lost": lambda: _flight(sep, nav=SCALAR, faults=FaultDraw(
+            names=("dvdm-beam-lost",), dvdm_lost_beam=2, dvdm_lost_beam_t_s=3.0)),
+        "scalar-slope-steeper-than-navigation-accepts": lambda: _flight(
+            slope, nav=dataclasses.replace(SCALAR, max_slope_rad=math.radians(5.0))),
+        "dvdm-outlier-gated": lambda: _flight(sep, edit=_dvdm_outlier),
         "from-deployment": lambda: _flight(load_scenario("paper-worst-from-deployment")),
         "separation-with-roll-damping": lambda: _flight(sep),
         "no-drift-negative-roll": lambda: _flight(still),
         "slow-roll-small-damping-zone": lambda: _flight(slow_roll),
         "slow-roll-negative": lambda: _flight(dataclasses.replace(
             slow_roll, body_rate_B_rad_s=(-0.02, 0.05, 0.0))),
-        "navigation-quaternion-negated": lambda: _flight(WORST, edit=_negated_navigation_quaternion),
+        "navigation-quaternion-negated": lambda: _flight(
+            WORST, edit=_negated_navigation_quaternion),
         "stale-gain-layout": lambda: _flight(WORST, edit=_stale_gain_layout),
         "beams-aged-out": lambda: _flight(sep, nav=dataclasses.replace(NAV, dvdm_max_age_polls=1)),
         "slope-steeper-than-navigation-accepts": lambda: _flight(

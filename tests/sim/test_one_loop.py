@@ -20,7 +20,15 @@ import pytest
 
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import FIELDS, index, pack_gains
-from marsbrake.gnc.telemetry import T_FIXES, T_REJECTED, T_SINGLE, T_STOP, T_TCD, T_TCC1
+from marsbrake.gnc.telemetry import (
+    T_FIXES,
+    T_GATED,
+    T_REJECTED,
+    T_SINGLE,
+    T_STOP,
+    T_TCC1,
+    T_TCD,
+)
 from marsbrake.sim import flight
 from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import load_scenario
@@ -32,8 +40,11 @@ import flight_cases  # noqa: E402
 EXPECTED = {
     # branch markers each case must show (telemetry counters, result codes)
     "stop_cases": ("touch-sensor-stop-before-contact", "touch-chatter-stop"),
-    "rejecting_cases": ("slope-steeper-than-navigation-accepts",),
-    "single_beam_cases": ("dvdm-beam-lost", "dvdm-outage", "beams-aged-out"),
+    "rejecting_cases": ("slope-steeper-than-navigation-accepts",
+                        "scalar-slope-steeper-than-navigation-accepts"),
+    "single_beam_cases": ("dvdm-beam-lost", "dvdm-outage", "beams-aged-out",
+                          "scalar-dvdm-beam-lost"),
+    "gated_cases": ("dvdm-outlier-gated",),
     "causes": {"timeout": 2, "fuel-exhausted": 1},  # sim.flight.CAUSES
     "statuses": {"non-finite": flight.STATUS_NONFINITE, "stale-gain-layout": flight.STATUS_STALE},
 }
@@ -75,6 +86,9 @@ def test_every_case_reaches_its_branch(compiled):
         assert tm(name)[-1, T_REJECTED] > 0 and tm(name)[-1, T_FIXES] == 0, name
     for name in EXPECTED["single_beam_cases"]:
         assert tm(name)[-1, T_SINGLE] > 0, name
+    for name in EXPECTED["gated_cases"]:
+        assert tm(name)[-1, T_GATED] == 1, name
+    assert tm("paper-worst")[-1, T_GATED] == 0
     for name, cause in EXPECTED["causes"].items():
         assert compiled[f"{name}/result"][flight.R_CAUSE] == cause, name
     for name, status in EXPECTED["statuses"].items():
