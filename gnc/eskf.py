@@ -20,9 +20,10 @@ a scalar update (no matrix inverse):
 
 * Doppler ``V = d_true . v``: innovation ``V - d . v_nav = d . dv + phi . (d x v_nav)``,
   variance the Doppler noise squared;
-* range ``rho`` as a height ``h_meas = -rho (n' . d)``: innovation
-  ``h_meas - h_nav = dh + rho phi . (d x n')``, variance the range noise projected on the
-  vertical plus the ground-gradient uncertainty seen at the beam's ground point.
+* range ``rho`` as a height ``h_meas = -rho (n' . d)`` above the ground plane estimated in the
+  navigation's frame: innovation ``h_meas - h_nav = dh`` (the plane tilts with the attitude
+  error, see :func:`range_row`), variance the range noise projected on the vertical plus the
+  ground-gradient uncertainty seen at the beam's ground point.
 
 Each update is the Joseph form written out for a scalar measurement (valid for any gain, symmetric
 by construction): ``P' = P - k m^T - m k^T + s k k^T`` with ``m = P h^T``, ``s = h m + r``,
@@ -226,16 +227,18 @@ def doppler_row(s, d0, d1, d2, h):
 def range_row(s, d0, d1, d2, rho, h):
     """Range ``rho`` along ``d`` as a height: its row into ``h``; returns ``h_meas`` [m].
 
-    ``h_meas = -rho (n' . d)`` with the estimated ground ``n' = (-dz/dx, -dz/dy, 1)``; the truth
-    is ``h = -rho (n' . d_true)``, so ``h_meas - h_nav = dh + rho phi . (d x n')``.
+    ``h_meas = -rho (n' . d)``, the vertical distance to the ground through the beam's ground
+    point, ``n' = (-dz/dx, -dz/dy, 1)`` from the estimated ground gradient. That gradient is
+    estimated from the same beams in the navigation's own frame (the three-beam plane,
+    :func:`gnc.dvdm_geometry.ground_gradient`): an attitude error tilts the beams and the plane
+    through their ground points together, and the vertical distance to that plane changes only
+    to second order. The row is therefore ``dh`` alone: the range carries no attitude
+    information here, and counting the plane's tilt as such would count it twice.
     """
     gx, gy = s[N_GRAD], s[N_GRAD + 1]
     for i in range(E_N):
         h[i] = 0.0
     h[E_H] = 1.0
-    h[E_PHI] = rho * (d1 + d2 * gy)
-    h[E_PHI + 1] = rho * (-d2 * gx - d0)
-    h[E_PHI + 2] = rho * (d1 * gx - d0 * gy)
     return -rho * (d2 - gx * d0 - gy * d1)
 
 
