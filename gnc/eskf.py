@@ -21,9 +21,9 @@ a scalar update (no matrix inverse):
 * Doppler ``V = d_true . v``: innovation ``V - d . v_nav = d . dv + phi . (d x v_nav)``,
   variance the Doppler noise squared;
 * range ``rho`` as a height ``h_meas = -rho (n' . d)`` above the ground plane estimated in the
-  navigation's frame: innovation ``h_meas - h_nav = dh`` (the plane tilts with the attitude
-  error, see :func:`range_row`), variance the range noise projected on the vertical plus the
-  ground-gradient uncertainty seen at the beam's ground point.
+  navigation's frame: innovation ``h_meas - h_nav = dh + h (-gy, gx, 0) . phi`` (the plane tilts
+  with the beams, see :func:`range_row`), variance the range noise projected on the vertical
+  plus the ground-gradient uncertainty seen at the beam's ground point.
 
 Each update is the Joseph form written out for a scalar measurement (valid for any gain, symmetric
 by construction): ``P' = P - k m^T - m k^T + s k k^T`` with ``m = P h^T``, ``s = h m + r``,
@@ -227,18 +227,21 @@ def doppler_row(s, d0, d1, d2, h):
 def range_row(s, d0, d1, d2, rho, h):
     """Range ``rho`` along ``d`` as a height: its row into ``h``; returns ``h_meas`` [m].
 
-    ``h_meas = -rho (n' . d)``, the vertical distance to the ground through the beam's ground
-    point, ``n' = (-dz/dx, -dz/dy, 1)`` from the estimated ground gradient. That gradient is
-    estimated from the same beams in the navigation's own frame (the three-beam plane,
-    :func:`gnc.dvdm_geometry.ground_gradient`): an attitude error tilts the beams and the plane
-    through their ground points together, and the vertical distance to that plane changes only
-    to second order. The row is therefore ``dh`` alone: the range carries no attitude
-    information here, and counting the plane's tilt as such would count it twice.
+    ``h_meas = -rho (n' . d)``, the vertical distance to the ground plane through the beam's
+    ground point, ``n' = (-dz/dx, -dz/dy, 1)`` from the estimated ground gradient. That gradient
+    is estimated from the same beams in the navigation's own frame (the three-beam plane,
+    :func:`gnc.dvdm_geometry.ground_gradient`), so an attitude error ``phi`` tilts the beams and
+    the plane together and ``n' . d`` is unchanged (a rotation keeps scalar products); what
+    changes is the vertical along which the distance is taken: with the true plane's normal ``n``,
+    ``h_meas = h n_z / (n_z - (phi x n)_z)``, so ``h_meas - h_nav = dh + h (-gy, gx, 0) . phi``
+    to first order: no attitude information on flat ground.
     """
     gx, gy = s[N_GRAD], s[N_GRAD + 1]
     for i in range(E_N):
         h[i] = 0.0
     h[E_H] = 1.0
+    h[E_PHI] = -gy * s[N_H]
+    h[E_PHI + 1] = gx * s[N_H]
     return -rho * (d2 - gx * d0 - gy * d1)
 
 

@@ -6,6 +6,14 @@ touchdown values. The error is the estimate minus the truth: the last TMI row (`
 ``V*_nav``, ``Q_nav``, :mod:`gnc.telemetry`) against ``Landing.x_final``. The attitude error is the
 angle of the rotation between the true and the navigation quaternions (either sign of a quaternion
 is the same attitude).
+
+Timing: a TMI row is written at the start of its cycle (the navigation then stands at the time of
+the DVDM sample it has just used), the truth row after the plant step, one control cycle later.
+:func:`navigation_error` compares like with like when given the truth at the row's time (in a
+recorded landing, ``landing.x[k - 1]`` for TMI row ``k``); at contact the truth before the last
+step is not kept without recording, so :func:`navigation_error_at_contact` moves ``x_final``'s
+position back by ``v dt`` (exact to ``a dt^2 / 2``) and keeps its velocity and attitude: what is
+left over is ``a dt`` in velocity, about 1e-3 m/s in the final segment.
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.telemetry import T_H, T_Q, T_VR, T_VX, T_VY
 
 from .flight import Landing
+from .noise import CONTROL_CYCLE_S
 from .scenario import Scenario
 
 
@@ -61,4 +70,6 @@ def navigation_error_at_contact(landing: Landing, scenario: Scenario) -> Navigat
     the last row only).
     """
     terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    return navigation_error(landing.telemetry.array()[-1], landing.x_final, terrain)
+    x = np.array(landing.x_final, dtype=float)
+    x[layout.R_L] -= x[layout.V_L] * CONTROL_CYCLE_S  # the truth at the last TMI row's time
+    return navigation_error(landing.telemetry.array()[-1], x, terrain)

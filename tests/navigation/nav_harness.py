@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
 from marsbrake.dynamics.sensors import I_RATE_LIM, dvdm_measure, imu_measure
 from marsbrake.gnc.navigation import (
     N_CUTOFF,

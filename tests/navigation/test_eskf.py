@@ -67,13 +67,17 @@ def _state(q, v, h, grad=(0.0, 0.0)):
 
 @pytest.mark.parametrize("slope_deg", [0.0, 12.0])
 def test_measurement_rows_are_the_jacobians_of_the_truth_model(slope_deg):
+    """Innovations of the truth model's beams against the rows, for a known error state.
+
+    The navigation sees the ground plane in its own frame (it estimates the gradient from its
+    beams): an attitude error ``phi`` rotates the true normal by ``-phi`` there. What is left
+    over after the rows is of second order.
+    """
     terrain = Terrain(math.radians(slope_deg), 0.7)
     vp = pack_dvdm(dataclasses.replace(SENSORS.dvdm, range_noise_m=0.0, range_noise_fraction=0.0,
                                        velocity_noise_m_s=0.0))
     q_nav = tilted_attitude(math.radians(12.0), 2.0)
     v_nav, r_L = np.array([6.0, -4.0, -35.0]), np.array([3.0, -2.0, 420.0])
-    h_nav = float(terrain.height_m(r_L))
-    _, s, _ = _state(q_nav, v_nav, h_nav, terrain.gradient_L)
     dx0 = np.zeros(E_N)
     dx0[0], dx0[1:4], dx0[4:7] = 1.5, (0.3, -0.2, 0.25), np.radians([0.2, -0.15, 0.3])
     for beam in range(3):
@@ -82,21 +86,25 @@ def test_measurement_rows_are_the_jacobians_of_the_truth_model(slope_deg):
         for scale in (1.0, 0.5):
             dx = scale * dx0
             phi = dx[4:7]
-            q_true = quat_multiply(quat_from_axis_angle(phi / np.linalg.norm(phi),
-                                                        np.linalg.norm(phi)), q_nav)
+            rot = quat_from_axis_angle(phi / np.linalg.norm(phi), np.linalg.norm(phi))
+            q_true = quat_multiply(rot, q_nav)
+            n_nav = np.array(dcm_from_quat(rot)).T @ terrain.normal_L  # the plane, nav frame
             x = np.zeros(18)
             x[0:3] = r_L + np.array([0.0, 0.0, dx[0]])  # dh: the truth is higher by dh
             x[3:6] = v_nav + dx[1:4]
             x[6:10] = q_true
+            h_true = float(terrain.height_m(x[0:3]))
+            _, s, _ = _state(q_nav, v_nav, h_true - dx[0], (-n_nav[0] / n_nav[2],
+                                                            -n_nav[1] / n_nav[2]))
             lock, rho, vel = dvdm_measure(vp, beam, x, terrain.normal_L, np.zeros(2))
             assert lock
             h = np.zeros(E_N)
             v_pred = doppler_row(s, *d, h)
-            res_v = (vel - v_pred) - h @ dx
             lin_v = h @ dx
+            res_v = (vel - v_pred) - lin_v
             h_meas = range_row(s, *d, rho, h)
-            res_h = (h_meas - h_nav) - h @ dx
             lin_h = h @ dx
+            res_h = (h_meas - s[N_H]) - lin_h
             residuals.append((res_v, res_h))
             assert abs(res_v) < 0.1 * abs(lin_v) and abs(res_h) < 0.1 * abs(lin_h)
         (v1, h1), (v2, h2) = residuals

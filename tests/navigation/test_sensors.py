@@ -7,6 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from nav_harness import dvdm_sample, f64, imu_sample
+
+from marsbrake import tomlio
 from marsbrake.dynamics import layout as L
 from marsbrake.dynamics import load_vehicle
 from marsbrake.dynamics.frames import Q_LB_UPRIGHT, rotate, tilted_attitude
@@ -22,9 +25,6 @@ from marsbrake.dynamics.sensors import (
     pack_imu,
 )
 from marsbrake.dynamics.terrain import Terrain
-from nav_harness import dvdm_sample, f64, imu_sample
-
-from marsbrake import tomlio
 
 # expected values and their source (closed forms of the geometry)
 EXPECTED = {

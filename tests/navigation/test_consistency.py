@@ -1,0 +1,82 @@
+"""The ESKF is consistent over a dispersed campaign: velocity NEES at contact in its chi-square band.
+
+Bar-Shalom, Li, Kirubarajan, "Estimation with Applications to Tracking and Navigation" (2001),
+sec. 5.4.2: over N independent runs, the average normalised estimation error squared
+``eps = dv^T P_v^-1 dv`` of a consistent filter is chi-square with 3N degrees of freedom divided by
+N; its two-sided 95 % band for N = 200 is [2.670, 3.349] (``scipy.stats.chi2.ppf``).
+
+The error is taken at the last TMI row of each landing against the truth at that row's time (the
+recorded state before the last plant step: :mod:`sim.navigation_error`, "Timing").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.gnc.navigation import NavigationConfig
+from marsbrake.gnc.telemetry import T_NAV_P, T_VR, T_VX, T_VY
+from marsbrake.sim.campaign import CampaignConfig
+from marsbrake.sim.case import case_inputs
+from marsbrake.sim.flight import fly
+from marsbrake.sim.navigation_error import navigation_error, navigation_error_at_contact
+
+N_CASES, SEED = 200, 2026
+EXPECTED = {
+    # chi2(3N)/N, two-sided 95 %, N = 200 (Bar-Shalom et al. 2001, sec. 5.4.2)
+    "band": tuple(stats.chi2.ppf([0.025, 0.975], 3 * N_CASES) / N_CASES),
+    # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026: mean NEES
+    # 2.90 3.31 2.76 2.85 2.94 3.53 3.36 2.92 2.92 3.01 | 2.68 (mean of the 11: 3.02; 9 of 11
+    # within the band: the per-case NEES has heavier tails than chi2(3), from the dispersed
+    # DVDM noise scale U(0.5, 1.5) the filter does not know per case). Seed 2026, the project's
+    # campaign seed, is the test's: 2.677, near the lower edge (a change to the loop moves it)
+    # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
+    # sensor figure) to cover the attitude error they cannot see: far below the band (0.59, seed 1)
+    "scalar_nees_below": 1.5,
+    # issue 9, "Done when": navigation velocity error at contact <= 0.2 m/s; measured, seed 2026:
+    # ESKF p95 0.08 m/s, max 0.15; scalar p95 0.32
+    "velocity_error_at_contact_m_s": 0.2,
+}
+
+
+def _campaign(nav: NavigationConfig):
+    camp = CampaignConfig(n=N_CASES, seed=SEED)
+    nees, v_err = [], []
+    for i in range(N_CASES):
+        scenario, kwargs, _ = case_inputs(camp, i)
+        landing = fly(scenario, **kwargs, nav_config=nav, record=True)
+        tm, x = landing.telemetry.array()[-1], landing.x[-2]
+        dv = np.array([tm[T_VX], tm[T_VY], tm[T_VR]]) - x[3:6]
+        p = tm[T_NAV_P:T_NAV_P + 7]
+        cov = np.array([[p[1], p[4], p[5]], [p[4], p[2], p[6]], [p[5], p[6], p[3]]])
+        nees.append(float(dv @ np.linalg.solve(cov, dv)))
+        v_err.append(float(np.linalg.norm(dv)))
+        if i == 0:  # the contact figure of the report is this one, to a dt of motion
+            at_contact = navigation_error_at_contact(landing, scenario)
+            assert at_contact.velocity_m_s == pytest.approx(v_err[0], abs=0.01)
+            terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
+            exact = navigation_error(tm, x, terrain)
+            assert at_contact.height_m == pytest.approx(exact.height_m, abs=0.01)
+    return np.array(nees), np.array(v_err)
+
+
+def test_eskf_velocity_nees_at_contact_is_in_the_chi_square_band():
+    nees, v_err = _campaign(NavigationConfig.default())
+    lo, hi = EXPECTED["band"]
+    print(f"ESKF: mean NEES {nees.mean():.3f} in [{lo:.3f}, {hi:.3f}]; |dv| at contact p95 "
+          f"{np.percentile(v_err, 95):.3f} max {v_err.max():.3f} m/s")
+    assert lo < nees.mean() < hi
+    assert v_err.max() < EXPECTED["velocity_error_at_contact_m_s"]
+
+
+def test_scalar_filters_are_not_consistent():
+    nav = dataclasses.replace(NavigationConfig.default(), filter="scalar")
+    nees, v_err = _campaign(nav)
+    print(f"scalar: mean NEES {nees.mean():.3f}; |dv| at contact p95 "
+          f"{np.percentile(v_err, 95):.3f} m/s")
+    assert nees.mean() < EXPECTED["scalar_nees_below"]
+    assert np.percentile(v_err, 95) > EXPECTED["velocity_error_at_contact_m_s"]
