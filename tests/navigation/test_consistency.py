@@ -1,4 +1,4 @@
-"""The ESKF is consistent over a dispersed campaign: velocity NEES at contact in its chi-square band.
+"""The ESKF is consistent over a dispersed campaign: velocity NEES at contact in its 95 % band.
 
 Bar-Shalom, Li, Kirubarajan, "Estimation with Applications to Tracking and Navigation" (2001),
 sec. 5.4.2: over N independent runs, the average normalised estimation error squared
