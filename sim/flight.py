@@ -40,7 +40,7 @@ from marsbrake.dynamics.sensors import (
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.gnc.gains_array import LAYOUT_ID
-from marsbrake.gnc.guidance import U_MODE_T
+from marsbrake.gnc.guidance import U_IP, U_MODE_T
 from marsbrake.gnc.navigation import N_H, N_V, NavigationConfig
 from marsbrake.gnc.onboard import (
     M_ENGINE_ON,
@@ -72,8 +72,8 @@ P_GX, P_GY, P_NORMAL, P_TRIGGER = 15, 16, 17, 20
 P_SIZE = 21
 # results
 R_STATUS, R_CAUSE, R_T, R_T_SEP, R_MAX_TILT, R_MAX_DP, R_SEPARATED, R_N = 0, 1, 2, 3, 4, 5, 6, 7
-R_X, R_X_SEP, R_MODE_T, R_NAV = 8, 26, 44, 56
-R_SIZE = 60
+R_X, R_X_SEP, R_MODE_T, R_NAV, R_MODE_MASS = 8, 26, 44, 56, 60
+R_SIZE = 72
 CAUSES = ("", "fuel-exhausted", "timeout")
 STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
 NOISE_CYCLES = 4500
@@ -260,7 +260,8 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     t_sep = float(r[R_T_SEP]) if separated else math.nan
     modes = {ip: float(r[R_MODE_T + ip]) for ip in range(12)
              if not math.isnan(r[R_MODE_T + ip])}
-    report = make_report(scenario, x, x_sep, float(r[R_T]), t_sep, modes,
+    mode_mass = {ip: float(r[R_MODE_MASS + ip]) for ip in modes}
+    report = make_report(scenario, x, x_sep, float(r[R_T]), t_sep, modes, mode_mass,
                          float(r[R_MAX_TILT]), float(r[R_MAX_DP]), CAUSES[int(r[R_CAUSE])],
                          time.perf_counter() - wall0, float(k.x0[layout.MASS]))
     t_rows = (np.arange(1, len(rec_truth) + 1) * CONTROL_CYCLE_S
@@ -329,7 +330,9 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
     max_tilt = max_dp = 0.0
     beam, n_polls, cause, t = 0, 0, 0, 0.0
     done = False
-    n_flown = 0
+    n_flown, last_ip = 0, -1.0
+    mode_mass = out[R_MODE_MASS:R_MODE_MASS + 12]
+    mode_mass[:] = math.nan
     for cycle in range(n_cycles):
         if (cycle + 1 >= imu_noise.shape[0] or n_polls >= dvdm_noise.shape[0]
                 or (record and cycle >= rec_tm.shape[0])):
@@ -362,6 +365,11 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
                 touch[2 * int(chatter[j, 0])] = 1.0
         onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
                       s_vel, s_valid, touch, dt, cmd, tm)
+        if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
+            last_ip = us[U_IP]
+            for m in range(12):
+                if math.isnan(mode_mass[m]) and not math.isnan(us[U_MODE_T + m]):
+                    mode_mass[m] = x[13]
 
         if cmd[M_SEPARATE] != 0.0 and not separated:
             separated, t_sep = True, t

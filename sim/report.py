@@ -43,6 +43,20 @@ class TouchdownReport:
     """[s] from separation, when each mode ip began."""
     checks: LimitChecks
     wall_time_s: float
+    separation_r_L_m: tuple[float, float, float]
+    """[m] true position at the separation command (NaN: never separated)."""
+    separation_v_L_m_s: tuple[float, float, float]
+    """[m/s] true velocity there (up positive)."""
+    separation_mass_kg: float
+    """[kg] true mass there (the warm-up burn is behind)."""
+    separation_t_s: float
+    """[s] time of the separation command from the start of the flight."""
+    warmup_fuel_kg: float
+    """[kg] burnt before separation (the warm-up, ip = 7)."""
+    fuel_from_separation_kg: float
+    """[kg] burnt from separation to touchdown (``fuel_kg`` is the sum of both)."""
+    fuel_by_mode_kg: dict[int, float]
+    """[kg] burnt in each mode ip = 8..11 entered after separation."""
 
     def as_dict(self) -> dict:
         """JSON-ready dictionary of the report (the ``marsbrake simulate --json`` schema)."""
@@ -69,17 +83,28 @@ class TouchdownReport:
                 "fuel": self.checks.pass_fuel,
                 "withdrawal": self.checks.pass_withdrawal,
             },
+            "separation": {
+                "r_m": list(self.separation_r_L_m),
+                "v_m_s": list(self.separation_v_L_m_s),
+                "mass_kg": self.separation_mass_kg,
+                "t_s": self.separation_t_s,
+            },
+            "warmup_fuel_kg": self.warmup_fuel_kg,
+            "fuel_from_separation_kg": self.fuel_from_separation_kg,
+            "fuel_by_mode_kg": {str(k): v for k, v in self.fuel_by_mode_kg.items()},
             "wall_time_s": self.wall_time_s,
         }
 
 
 def make_report(scenario: Scenario, x: np.ndarray, x_sep: np.ndarray | None, t: float,
-                t_sep: float, mode_times_s: dict[int, float], max_tilt: float, max_dp: float,
-                cause: str, wall: float, m0: float) -> TouchdownReport:
+                t_sep: float, mode_times_s: dict[int, float], mode_mass_kg: dict[int, float],
+                max_tilt: float, max_dp: float, cause: str, wall: float,
+                m0: float) -> TouchdownReport:
     """Judge a flown landing.
 
     ``x`` is the last true state, ``x_sep`` the state at separation (None: never separated),
-    ``t``, ``t_sep`` and ``mode_times_s`` [s] onboard times, ``cause`` the flight cause or "".
+    ``t``, ``t_sep`` and ``mode_times_s`` [s] onboard times, ``mode_mass_kg`` [kg] the true
+    mass when each mode began, ``cause`` the flight cause or "", ``m0`` [kg] the initial mass.
     """
     v = x[layout.V_L]
     tilt = math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
@@ -94,8 +119,17 @@ def make_report(scenario: Scenario, x: np.ndarray, x_sep: np.ndarray | None, t: 
     checks = judge(limits, float(-v[2]), math.hypot(v[0], v[1]), tilt, float(fuel / m0),
                    withdrawal)
     cause = cause or checks.cause
-    t_sep = t_sep if math.isfinite(t_sep) else 0.0
-    modes = {ip: tm - t_sep for ip, tm in mode_times_s.items()}
-    return TouchdownReport(cause == "", cause, float(-v[2]), float(math.hypot(v[0], v[1])), tilt,
-                           float(fuel), float(fuel / m0), withdrawal, max_tilt, float(max_dp),
-                           h_sep, float(t - t_sep), modes, checks, wall)
+    nan3 = (math.nan,) * 3
+    m_sep = float(x_sep[layout.MASS]) if x_sep is not None else math.nan
+    after = sorted(ip for ip in mode_mass_kg if ip >= 8)
+    ends = [mode_mass_kg[ip] for ip in after[1:]] + [float(x[layout.MASS])]
+    by_mode = {ip: mode_mass_kg[ip] - end for ip, end in zip(after, ends)}
+    t_sep_s = t_sep if math.isfinite(t_sep) else 0.0
+    modes = {ip: tm - t_sep_s for ip, tm in mode_times_s.items()}
+    return TouchdownReport(
+        cause == "", cause, float(-v[2]), float(math.hypot(v[0], v[1])), tilt, float(fuel),
+        float(fuel / m0), withdrawal, max_tilt, float(max_dp), h_sep, float(t - t_sep_s), modes,
+        checks, wall,
+        tuple(map(float, x_sep[layout.R_L])) if x_sep is not None else nan3,
+        tuple(map(float, x_sep[layout.V_L])) if x_sep is not None else nan3,
+        m_sep, t_sep, m0 - m_sep, m_sep - float(x[layout.MASS]), by_mode)
