@@ -112,14 +112,15 @@ def new_onboard(gains: GainSet, nav_config: NavigationConfig, q_LB0, r_L0, v_L0,
 
 @flight_function
 def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, range_m,
-                  velocity_m_s, valid, touch, dt, cmd, tm):
-    """Run one control cycle: commands into ``cmd`` (``M_*``), the TMI row into ``tm``.
+                  velocity_m_s, valid, touch, dt, cmd):
+    """Run one control cycle: commands into ``cmd`` (``M_*``).
 
     ``o``, ``ns``/``beams``, ``us``, ``ks``, ``timers``: onboard, navigation, UPR, C_3 and C_1
     states (:class:`OnboardState`); ``nc`` navigation constants; ``g`` packed gains;
     ``dtheta``, ``dv`` (3,) IMU increments [rad], [m/s]; ``poll`` True when a DVDM beam was
     polled (``beam, range_m, velocity_m_s, valid``); ``touch`` (8,) touch-sensor states
     (support-major, 1.0 on contact), armed when DVDM use ends: "Stop" on any change of the map.
+    The TMI row of the cycle is :func:`telemetry_row` of the states it leaves.
     """
     o[O_T] += dt
     t_s = o[O_T]
@@ -139,7 +140,6 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
 
     cmd[M_TCD] = upr_cycle(us, g, t_s, h, vr, dt, ns[N_FIXES] > 0)
     ip = int(us[U_IP])
-    closed = False
     if o[O_STOPPED] != 0.0:
         cmd[M_TCC1] = cmd[M_TCC2] = 0.0
         cmd[M_ENGINE_ON] = 0.0
@@ -147,7 +147,6 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
             cmd[M_LTE + j] = 0.0
         cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0
     elif ip >= 9:
-        closed = True
         if ks[K_STARTED] == 0.0:
             c3_start(ks, g, vx, vy)
         t9 = us[U_MODE_T + 9]
@@ -164,12 +163,15 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
         cmd[M_ENGINE_ON] = 1.0 if ip >= 7 else 0.0
         cmd[M_SEPARATE] = 1.0 if ip >= 8 else 0.0
         cmd[M_STOP] = 0.0
-    _telemetry_row(o, ns, nc, us, ks, cmd, closed, tm)
 
 
 @flight_function
-def _telemetry_row(o, ns, nc, us, ks, cmd, closed, tm):
-    """Write the TMI row of this cycle (:mod:`gnc.telemetry`); C_3's columns NaN unless it ran."""
+def telemetry_row(o, ns, nc, us, ks, cmd, tm):
+    """Write the TMI row of the cycle just run into ``tm``; C_3's columns NaN unless it ran.
+
+    Apart from the cycle so that a flight that does not record pays for one row only.
+    """
+    closed = o[O_STOPPED] == 0.0 and us[U_IP] >= 9
     tm[T_T], tm[T_IP], tm[T_H] = o[O_T], us[U_IP], ns[N_H]
     tm[T_VR], tm[T_VX], tm[T_VY] = ns[N_V + 2], ns[N_V], ns[N_V + 1]
     for i in range(4):

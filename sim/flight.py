@@ -54,6 +54,7 @@ from marsbrake.gnc.onboard import (
     OnboardState,
     new_onboard,
     onboard_cycle,
+    telemetry_row,
 )
 from marsbrake.gnc.telemetry import T_SIZE, Telemetry
 
@@ -364,7 +365,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             if _in(chatter[j, 1], t_rel, chatter[j, 2]):
                 touch[2 * int(chatter[j, 0])] = 1.0
         onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
-                      s_vel, s_valid, touch, dt, cmd, tm)
+                      s_vel, s_valid, touch, dt, cmd)
         if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
             last_ip = us[U_IP]
             for m in range(12):
@@ -399,6 +400,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             if not math.isfinite(y[i]):
                 finite = False
         if not finite:
+            telemetry_row(o, ns, nc, us, ks, cmd, tm)
             out[R_STATUS], out[R_T] = STATUS_NONFINITE, t + dt
             out[R_X:R_X + nx] = y
             return
@@ -421,7 +423,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             max_tilt = max(max_tilt, math.degrees(math.acos(cos_t)))
             max_dp = max(max_dp, abs(aux[3] - aux[5]), abs(aux[4] - aux[6]))
         if record:
-            rec_tm[cycle] = tm
+            telemetry_row(o, ns, nc, us, ks, cmd, rec_tm[cycle])
             rec_truth[cycle, :nx] = x
             rec_truth[cycle, nx:] = aux[3:7]
         if near and foot_heights(x, feet, gx, gy, heights) <= 0.0:
@@ -429,6 +431,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             break
     if not done and cause == 0:
         cause = 2
+    telemetry_row(o, ns, nc, us, ks, cmd, tm)
     out[R_STATUS], out[R_CAUSE], out[R_T], out[R_T_SEP] = STATUS_OK, cause, t, t_sep
     out[R_MAX_TILT], out[R_MAX_DP] = max_tilt, max_dp
     out[R_SEPARATED], out[R_N] = (1.0 if separated else 0.0), n_flown
