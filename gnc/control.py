@@ -9,10 +9,13 @@ C_3 (loops closed, ip >= 9): ``F_pr = kvn (Vn_pr - Vn_nav) + kvn_int int(Vn_pr -
 the tilt vector of the thrust axis towards the wanted acceleration (the paper's
 ``F_y = -S_vy (V_x - Vnx_pr)``, ``F_x = S_vx (V_y - Vny_pr)``), limited to F_max and rate-limited
 to W_max. ``Vn_pr`` is ``vn_pr`` along the drift while ``t < t_max`` after loop closure (off when
-the drift exceeds ``Vn_min``, and ``vn_zero_lead_s`` before intense braking). The error
+the drift exceeds ``Vn_min``, and ``vn_zero_lead_s`` before intense braking); the speed integral
+is not in the paper's law and starts afresh at ip = 10 (measured: see ``results/gains/paper.toml``).
+The error
 quaternion ``Pe = conj(Q_nav) * Q_pr`` gives ``Er_i = 2 Pe(0) Pe(i)``; the TCC command is
-``Sn (Er - T (W_nav - W_pr)) + S int(Er) dt`` per tilt axis, ``W_pr`` the programmed body rate
-from the change of ``Q_pr`` over the cycle.
+``Sn (Er - T (W_nav - W_pr)) + S int(Er) dt + DelK_0`` per tilt axis (the paper's Del_PRT(2),
+Del_PRT(3), with Sn, T, S and DelK per axis and segment), ``W_pr`` the programmed body rate from
+the change of ``Q_pr`` over the cycle.
 
 C_2: the LTE flags ix, iy, iz are the signs of the PD signal ``Er - T (W - W_pr)`` about X_b,
 Y_b, Z_b where it leaves its dead zone (roll has its own, tighter, zone: the LTEs alone hold it);
@@ -49,6 +52,7 @@ from .gains_array import (
     L_DEAD,
     L_ROLL_DEAD,
     L_T,
+    S_DELK,
     S_S,
     S_SN,
     S_T,
@@ -62,10 +66,10 @@ from .quaternion import qmul, tilt_program
 
 # C_3 state: started, withdrawal direction (2), speed program off, integrals of the speed and
 # attitude errors (2 + 2), programmed tilt (2), previous Q_pr stored, previous Q_pr (4); then what
-# the TMI shows of this cycle: Vn_pr (2), Er (3)
+# the TMI shows of this cycle: Vn_pr (2), Er (3); the mode of the previous cycle
 K_STARTED, K_DIR, K_OFF, K_INT_VN, K_INT_ER, K_TILT, K_HAS_PREV, K_Q_PREV = 0, 1, 3, 4, 6, 8, 10, 11
-K_VN_PR, K_ER = 15, 17
-K_SIZE = 20
+K_VN_PR, K_ER, K_IP_PREV = 15, 17, 20
+K_SIZE = 21
 
 
 @flight_function
@@ -94,6 +98,9 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
     else:
         vnx, vny = 0.0, 0.0
     k[K_VN_PR], k[K_VN_PR + 1] = vnx, vny
+    if ip >= 10 and k[K_IP_PREV] < 10:  # intense braking: the speed integral starts afresh
+        k[K_INT_VN] = k[K_INT_VN + 1] = 0.0
+    k[K_IP_PREV] = ip
     ex, ey = vnx - vx, vny - vy
     fx = g[H_KVN] * ex + g[H_KVN_INT] * k[K_INT_VN]
     fy = g[H_KVN] * ey + g[H_KVN_INT] * k[K_INT_VN + 1]
@@ -130,8 +137,8 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
     tcc_max = g[D_TCC_MAX]
     for j in range(2):  # Y_b -> TCC2 (cmd[2]), Z_b -> TCC1 (cmd[1])
         axis = j + 1
-        c = g[seg + S_SN] * (er[axis] - g[seg + S_T] * (w_nav[axis] - w_pr[axis]))
-        c += g[seg + S_S] * k[K_INT_ER + j]
+        c = g[seg + S_SN + j] * (er[axis] - g[seg + S_T + j] * (w_nav[axis] - w_pr[axis]))
+        c += g[seg + S_S + j] * k[K_INT_ER + j] + g[seg + S_DELK + j]
         if abs(c) < tcc_max or c * er[axis] < 0:
             k[K_INT_ER + j] += er[axis] * dt_s
         cmd[2 - j] = min(max(c, -tcc_max), tcc_max)

@@ -79,12 +79,25 @@ class SegmentGains:
     """[rad/m] S_int, TCD angle per metre of integrated excess."""
     del_ip_rad: float = nonnegative()
     """[rad] Del_ip, TCD angle of the segment's nominal thrust."""
-    sn: float = nonnegative()
-    """[rad/rad] Sn (both tilt axes), TCC angle per radian of attitude error."""
-    t_s: float = nonnegative()
-    """[s] T, rate-damping time of the TCC law."""
-    s_per_s: float = nonnegative()
-    """[1/s] S, TCC angle per radian-second of integrated attitude error."""
+    # The TCC law per tilt axis (paper sec. 3.2.4, Del_PRT(2) and Del_PRT(3)): body Y_b is
+    # turned by TCC2 (chambers 2 <-> 4), Z_b by TCC1 (chambers 1 <-> 3); each field pair is
+    # (Y_b, Z_b), consecutive so that the law indexes them by axis.
+    sn_y: float = nonnegative()
+    """[rad/rad] Sn about Y_b, TCC2 angle per radian of attitude error."""
+    sn_z: float = nonnegative()
+    """[rad/rad] Sn about Z_b, TCC1 angle per radian of attitude error."""
+    t_y_s: float = nonnegative()
+    """[s] T about Y_b, rate-damping time of the TCC law."""
+    t_z_s: float = nonnegative()
+    """[s] T about Z_b."""
+    s_y_per_s: float = nonnegative()
+    """[1/s] S about Y_b, TCC angle per radian-second of integrated attitude error."""
+    s_z_per_s: float = nonnegative()
+    """[1/s] S about Z_b."""
+    delk24_0_rad: float = 0.0
+    """[rad] DelK24_0, constant TCC2 angle added to the law (a known thrust-axis offset)."""
+    delk13_0_rad: float = 0.0
+    """[rad] DelK13_0, constant TCC1 angle added to the law."""
 
 
 @dataclass(frozen=True)
@@ -94,7 +107,9 @@ class HorizontalGains:
     kvn_rad_per_m_s: float = nonnegative()
     """[rad/(m/s)] kvn = S_vx = S_vy, tilt per m/s of horizontal-speed error."""
     kvn_int_rad_per_m: float = nonnegative()
-    """[rad/m] integral of the horizontal-speed error (thrust-eccentricity compensation)."""
+    """[rad/m] integral of the horizontal-speed error (thrust-eccentricity compensation; not in
+    the paper's law). Reset to zero when intense braking begins (ip = 10): what it gathered
+    during the deflection manoeuvre would otherwise act as a position loop."""
     vn_pr_m_s: float = nonnegative()
     """[m/s] Vn_pr during the deflection manoeuvre (paper: 15)."""
     vn_min_m_s: float = nonnegative()

@@ -71,10 +71,13 @@ SEG_N = index("segment10.s_vr_rad_per_m_s") - SEG9
 S_VR = 0
 S_INT = index("segment9.s_int_rad_per_m") - SEG9
 S_DEL = index("segment9.del_ip_rad") - SEG9
-S_SN = index("segment9.sn") - SEG9
-S_T = index("segment9.t_s") - SEG9
-S_S = index("segment9.s_per_s") - SEG9
-assert index("segment11.s_per_s") == SEG9 + 2 * SEG_N + S_S
+S_SN = index("segment9.sn_y") - SEG9  # then Z_b: S_SN + 1, and likewise below
+S_T = index("segment9.t_y_s") - SEG9
+S_S = index("segment9.s_y_per_s") - SEG9
+S_DELK = index("segment9.delk24_0_rad") - SEG9
+assert (index("segment9.sn_z"), index("segment9.t_z_s"), index("segment9.s_z_per_s"),
+        index("segment9.delk13_0_rad")) == tuple(SEG9 + i + 1 for i in (S_SN, S_T, S_S, S_DELK))
+assert index("segment11.delk13_0_rad") == SEG9 + 2 * SEG_N + S_DELK + 1
 # horizontal channel (C_3)
 H_KVN = index("horizontal.kvn_rad_per_m_s")
 H_KVN_INT = index("horizontal.kvn_int_rad_per_m")
