@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from marsbrake import tomlio
-from marsbrake.tomlio import ConfigError, nonnegative, positive
+from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
 
 G0_M_S2 = 9.80665
 """[m/s^2] standard gravity, the Isp reference (exhaust velocity = Isp * g0)."""
@@ -26,15 +26,26 @@ REFERENCE_LANDER = DATA_DIR / "reference_lander.toml"
 class MassProperties:
     """Mass and inertia at casing separation; the centre of mass lies on the X_b axis."""
 
-    wet_mass_kg: float = positive()
-    propellant_mass_kg: float = positive()
-    inertia_xx_kg_m2: float = positive()
-    inertia_yy_kg_m2: float = positive()
-    inertia_zz_kg_m2: float = positive()
+    wet_mass_kg: float = positive(range=(10.0, 1.0e5))
+    """[kg] mass at separation; plausible 10 kg - 100 t."""
+    propellant_mass_kg: float = positive(range=(0.1, 1.0e5))
+    """[kg] propellant at separation; plausible 0.1 kg - 100 t, and < the wet mass."""
+    inertia_xx_kg_m2: float = positive(range=(0.1, 1.0e7))
+    """[kg m^2] principal inertia about X_b; plausible 0.1 - 1e7."""
+    inertia_yy_kg_m2: float = positive(range=(0.1, 1.0e7))
+    """[kg m^2] principal inertia about Y_b; plausible 0.1 - 1e7."""
+    inertia_zz_kg_m2: float = positive(range=(0.1, 1.0e7))
+    """[kg m^2] principal inertia about Z_b; plausible 0.1 - 1e7."""
 
     def __post_init__(self) -> None:
         if self.propellant_mass_kg >= self.wet_mass_kg:
             raise ConfigError("mass.propellant_mass_kg", "must be < mass.wet_mass_kg")
+        i = (self.inertia_xx_kg_m2, self.inertia_yy_kg_m2, self.inertia_zz_kg_m2)
+        names = ("inertia_xx_kg_m2", "inertia_yy_kg_m2", "inertia_zz_kg_m2")
+        for k in range(3):  # principal inertias of a real body obey the triangle inequality
+            if i[k] > i[(k + 1) % 3] + i[(k + 2) % 3]:
+                raise ConfigError(f"mass.{names[k]}", "must be <= the sum of the other two "
+                                  "principal inertias (triangle inequality of inertia)")
 
     @property
     def dry_mass_kg(self) -> float:
@@ -54,21 +65,35 @@ class BrakingEngine:
     positive TCC1 angle gives a positive torque about Z_b and a positive TCC2 angle one about Y_b.
     """
 
-    thrust_min_N: float = positive()
-    thrust_max_N: float = positive()
-    isp_s: float = positive()
-    chamber_radius_m: float = positive()
-    tcd_angle_min_rad: float = nonnegative()
-    tcd_angle_max_rad: float = positive()
-    tcc_shift_N_per_rad: float = positive()
-    tcc_angle_max_rad: float = positive()
-    drive_lag_s: float = positive()
-    drive_rate_max_rad_s: float = positive()
-    thrust_lag_s: float = positive()
+    thrust_min_N: float = positive(range=(1.0, 1.0e7))
+    """[N] lowest thrust; plausible 1 N - 10 MN, < thrust_max_N."""
+    thrust_max_N: float = positive(range=(1.0, 1.0e7))
+    """[N] highest thrust; plausible 1 N - 10 MN."""
+    isp_s: float = positive(range=(50.0, 500.0))
+    """[s] specific impulse; plausible 50 - 500 s (chemical engines)."""
+    chamber_radius_m: float = positive(range=(0.01, 10.0))
+    """[m] chamber distance from X_b; plausible 0.01 - 10 m."""
+    tcd_angle_min_rad: float = nonnegative(range=(0.0, math.radians(360.0)))
+    """[rad] TCD angle at thrust_min_N; 0 - 360 deg."""
+    tcd_angle_max_rad: float = positive(range=(0.0, math.radians(360.0)))
+    """[rad] TCD angle at thrust_max_N; 0 - 360 deg."""
+    tcc_shift_N_per_rad: float = positive(range=(1.0e-3 * 180.0 / math.pi, 1.0e5 * 180.0 / math.pi))
+    """[N/rad] chamber-pair thrust shift per TCC angle; plausible 1e-3 - 1e5 N/deg."""
+    tcc_angle_max_rad: float = positive(range=(0.0, math.radians(90.0)))
+    """[rad] TCC angle limit; at most 90 deg."""
+    drive_lag_s: float = positive(range=(1.0e-4, 10.0))
+    """[s] drive lag; plausible 0.1 ms - 10 s."""
+    drive_rate_max_rad_s: float = positive(range=(math.radians(0.1), math.radians(1.0e4)))
+    """[rad/s] drive rate limit; plausible 0.1 - 1e4 deg/s."""
+    thrust_lag_s: float = positive(range=(1.0e-4, 10.0))
+    """[s] thrust lag; plausible 0.1 ms - 10 s."""
 
     def __post_init__(self) -> None:
         if self.thrust_min_N > self.thrust_max_N:
             raise ConfigError("engine.thrust_min_N", "must be <= engine.thrust_max_N")
+        if self.thrust_min_N == self.thrust_max_N:
+            raise ConfigError("engine.thrust_min_N", "must differ from engine.thrust_max_N (a "
+                              "throttleable engine needs a thrust range)")
         if self.tcd_angle_min_rad >= self.tcd_angle_max_rad:
             raise ConfigError("engine.tcd_angle_min_deg", "must be < engine.tcd_angle_max_deg")
 
@@ -99,10 +124,14 @@ class StabilisationEngines:
     the unit vector of the engine's force on the lander.
     """
 
-    thrust_N: float = positive()
-    isp_s: float = positive()
-    positions_B_m: tuple[tuple[float, float, float], ...] = ()
-    directions_B: tuple[tuple[float, float, float], ...] = ()
+    thrust_N: float = positive(range=(1.0e-3, 1.0e5))
+    """[N] thrust of one engine; plausible 1 mN - 100 kN."""
+    isp_s: float = positive(range=(50.0, 500.0))
+    """[s] specific impulse; plausible 50 - 500 s."""
+    positions_B_m: tuple[tuple[float, float, float], ...] = bounded(-20.0, 20.0, ())
+    """[m] engine positions, body axes; each coordinate within +-20 m."""
+    directions_B: tuple[tuple[float, float, float], ...] = bounded(-1.0, 1.0, ())
+    """[-] unit force directions, body axes."""
 
     def __post_init__(self) -> None:
         for key, rows in (
@@ -127,7 +156,8 @@ class StabilisationEngines:
 class Mars:
     """Plane-parallel Mars environment."""
 
-    gravity_m_s2: float = positive()
+    gravity_m_s2: float = positive(range=(0.1, 30.0))
+    """[m/s^2] surface gravity; plausible 0.1 - 30 (Mars: 3.711)."""
 
 
 @dataclass(frozen=True)

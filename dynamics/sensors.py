@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from marsbrake import tomlio
-from marsbrake.tomlio import ConfigError, nonnegative, positive
+from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
 
 from . import layout as L
 from .frames import dcm_from_quat, rotate
@@ -38,22 +38,23 @@ Vec3 = tuple[float, float, float]
 class ImuParams:
     """Strapdown IMU errors, body axes (file: degrees for the gyro, SI for the accelerometer)."""
 
-    gyro_bias_B_rad_s: Vec3
-    """[rad/s] constant gyro bias per body axis."""
-    gyro_noise_density_rad_s: float = nonnegative()
-    """[rad/s/sqrt(Hz)] = [rad/sqrt(s)] gyro angle random walk."""
-    gyro_scale_factor: float = nonnegative()
-    """[-] gyro scale-factor error (measured = (1 + e) * true)."""
-    gyro_rate_limit_rad_s: float = positive()
-    """[rad/s] per-axis measuring range; larger rates read as the limit (saturation)."""
-    accel_bias_B_m_s2: Vec3 = (0.0, 0.0, 0.0)
-    """[m/s^2] constant accelerometer bias per body axis."""
-    accel_noise_density_m_s2: float = nonnegative(0.0)
-    """[m/s^2/sqrt(Hz)] = [m/s/sqrt(s)] velocity random walk."""
-    accel_scale_factor: float = nonnegative(0.0)
-    """[-] accelerometer scale-factor error."""
-    accel_limit_m_s2: float = positive(400.0)
-    """[m/s^2] per-axis accelerometer range."""
+    gyro_bias_B_rad_s: Vec3 = bounded(-0.1745329251994330, 0.1745329251994330)
+    """[rad/s] constant gyro bias per body axis; each within +-10 deg/s."""
+    gyro_noise_density_rad_s: float = nonnegative(range=(0.0, 0.1))
+    """[rad/s/sqrt(Hz)] = [rad/sqrt(s)] gyro angle random walk; <= 0.1."""
+    gyro_scale_factor: float = nonnegative(range=(0.0, 0.1))
+    """[-] gyro scale-factor error (measured = (1 + e) * true); <= 0.1."""
+    gyro_rate_limit_rad_s: float = positive(range=(0.01, 100.0))
+    """[rad/s] per-axis measuring range; larger rates read as the limit (saturation);
+    0.01 - 100 rad/s."""
+    accel_bias_B_m_s2: Vec3 = bounded(-10.0, 10.0, (0.0, 0.0, 0.0))
+    """[m/s^2] constant accelerometer bias per body axis; each within +-10."""
+    accel_noise_density_m_s2: float = nonnegative(0.0, range=(0.0, 1.0))
+    """[m/s^2/sqrt(Hz)] = [m/s/sqrt(s)] velocity random walk; <= 1."""
+    accel_scale_factor: float = nonnegative(0.0, range=(0.0, 0.1))
+    """[-] accelerometer scale-factor error; <= 0.1."""
+    accel_limit_m_s2: float = positive(400.0, range=(1.0, 1.0e4))
+    """[m/s^2] per-axis accelerometer range; 1 - 1e4."""
 
 
 @dataclass(frozen=True)
@@ -153,8 +154,8 @@ class Imu:
 class DvdmParams:
     """Doppler velocity and range meter: three beams polled one at a time."""
 
-    beam_cant_rad: float = positive()
-    """[rad] angle of each beam from -X_b."""
+    beam_cant_rad: float = positive(range=(0.0, 1.3962634015954636))
+    """[rad] angle of each beam from -X_b; below 80 deg."""
     beam_azimuths_rad: Vec3 = (0.0, 2.0943951023931953, 4.1887902047863905)
     """[rad] beam azimuths in the Y_b-Z_b plane, from +Y_b towards +Z_b."""
     poll_period_s: float = positive(0.1)
@@ -165,10 +166,10 @@ class DvdmParams:
     """[-] part of the 1-sigma range noise proportional to the range."""
     velocity_noise_m_s: float = nonnegative(0.05)
     """[m/s] 1-sigma Doppler velocity noise."""
-    range_max_m: float = positive(2500.0)
-    """[m] longest range with lock."""
-    incidence_max_rad: float = positive(0.7853981633974483)
-    """[rad] largest angle between a beam and the ground normal with lock."""
+    range_max_m: float = positive(2500.0, range=(1.0, 1.0e5))
+    """[m] longest range with lock; 1 m - 100 km."""
+    incidence_max_rad: float = positive(0.7853981633974483, range=(0.0, 1.5707963267948966))
+    """[rad] largest angle between a beam and the ground normal with lock; below 90 deg."""
 
     def __post_init__(self) -> None:
         if self.poll_period_s > 0.2 or self.poll_period_s < 0.05:

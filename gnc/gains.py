@@ -24,14 +24,14 @@ from marsbrake.tomlio import ConfigError, nonnegative, positive
 class VerticalGains:
     """UPR, the "height - vertical speed" channel (paper sec. 3.2.1, 3.2.3, 3.2.4)."""
 
-    gravity_m_s2: float = positive()
-    """[m/s^2] g_m, the onboard constant."""
-    a_pr_m_s2: float = positive()
-    """[m/s^2] A_pr, programmed apparent acceleration of intense braking."""
-    h_k_m: float = nonnegative()
-    """[m] height at which intense braking ends."""
-    t_max_s: float = positive()
-    """[s] duration of the first part of the withdrawal manoeuvre, from loop closure."""
+    gravity_m_s2: float = positive(range=(0.1, 30.0))
+    """[m/s^2] g_m, the onboard constant; plausible 0.1 - 30."""
+    a_pr_m_s2: float = positive(range=(0.1, 100.0))
+    """[m/s^2] A_pr, programmed apparent acceleration of intense braking; 0.1 - 100."""
+    h_k_m: float = nonnegative(range=(0.0, 1.0e4))
+    """[m] height at which intense braking ends; 0 - 10 km."""
+    t_max_s: float = positive(range=(0.0, 600.0))
+    """[s] duration of the first part of the withdrawal manoeuvre, from loop closure; <= 600."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
     open_loop_s: float = positive()
@@ -73,18 +73,18 @@ class DriveLimits:
 class SegmentGains:
     """Settings of one control segment ip = 9, 10 or 11 (UPR forms them per segment)."""
 
-    s_vr_rad_per_m_s: float = nonnegative()
-    """[rad/(m/s)] S_vr, TCD angle per m/s of descent-speed excess."""
-    s_int_rad_per_m: float = nonnegative()
-    """[rad/m] S_int, TCD angle per metre of integrated excess."""
-    del_ip_rad: float = nonnegative()
-    """[rad] Del_ip, TCD angle of the segment's nominal thrust."""
-    sn: float = nonnegative()
-    """[rad/rad] Sn (both tilt axes), TCC angle per radian of attitude error."""
-    t_s: float = nonnegative()
-    """[s] T, rate-damping time of the TCC law."""
-    s_per_s: float = nonnegative()
-    """[1/s] S, TCC angle per radian-second of integrated attitude error."""
+    s_vr_rad_per_m_s: float = nonnegative(range=(0.0, 100.0))
+    """[rad/(m/s)] S_vr, TCD angle per m/s of descent-speed excess; <= 100 rad/(m/s)."""
+    s_int_rad_per_m: float = nonnegative(range=(0.0, 100.0))
+    """[rad/m] S_int, TCD angle per metre of integrated excess; <= 100 rad/m."""
+    del_ip_rad: float = nonnegative(range=(0.0, 3.0 * 3.141592653589793))
+    """[rad] Del_ip, TCD angle of the segment's nominal thrust; 0 - 540 deg."""
+    sn: float = nonnegative(range=(0.0, 1.0e3))
+    """[rad/rad] Sn (both tilt axes), TCC angle per radian of attitude error; <= 1000."""
+    t_s: float = nonnegative(range=(0.0, 100.0))
+    """[s] T, rate-damping time of the TCC law; <= 100 s."""
+    s_per_s: float = nonnegative(range=(0.0, 1.0e3))
+    """[1/s] S, TCC angle per radian-second of integrated attitude error; <= 1000."""
 
 
 @dataclass(frozen=True)

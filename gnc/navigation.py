@@ -64,19 +64,19 @@ from .dvdm_geometry import solve_fix
 class NavigationConfig:
     """Navigation constants (onboard knowledge of the sensors and the site)."""
 
-    gravity_m_s2: float = positive(3.711)
-    """[m/s^2] Mars gravity, along -Z_l."""
+    gravity_m_s2: float = positive(3.711, range=(0.1, 30.0))
+    """[m/s^2] Mars gravity, along -Z_l; plausible 0.1 - 30."""
     dvdm_beam_cant_rad: float = positive(math.radians(20.0))
     """[rad] DVDM beam angle from -X_b (same as the truth model by default)."""
     dvdm_beam_azimuths_rad: tuple[float, float, float] = (
         0.0, math.radians(120.0), math.radians(240.0))
     """[rad] DVDM beam azimuths in the Y_b-Z_b plane, from +Y_b towards +Z_b."""
-    dvdm_poll_period_s: float = positive(0.1)
-    """[s] DVDM poll period (one beam per poll)."""
+    dvdm_poll_period_s: float = positive(0.1, range=(1.0e-3, 10.0))
+    """[s] DVDM poll period (one beam per poll); 1 ms - 10 s."""
     dvdm_max_age_polls: int = positive(5)
     """[-] a stored beam older than this many poll periods is dropped."""
-    dvdm_cutoff_height_m: float = positive(10.0)
-    """[m] DVDM use ends below this navigation height (paper: 5-15 m)."""
+    dvdm_cutoff_height_m: float = positive(10.0, range=(0.1, 1.0e3))
+    """[m] DVDM use ends below this navigation height (paper: 5-15 m); 0.1 m - 1 km."""
     dvdm_range_noise_m: float = positive(0.5)
     """[m] assumed 1-sigma range noise, constant part."""
     dvdm_range_noise_fraction: float = nonnegative(0.002)

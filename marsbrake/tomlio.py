@@ -14,6 +14,19 @@ Rules
 * Unknown key, missing key, wrong type, non-finite number and a broken sign rule (field metadata
   ``rule``: ``"positive"``, ``"nonnegative"``, ``"unit"`` for [0, 1]) raise :class:`ConfigError`
   naming the dotted key and the rule.
+* Plausibility ranges: field metadata ``range = (lo, hi)``, in SI (the field's own units), is a
+  physical plausibility range checked on load after the unit conversion, bounds included; the
+  error names the key and the range in the file's units (degrees where the key says). Every
+  number field without a declared range must still lie within ``[-MAGNITUDE_MAX, MAGNITUDE_MAX]``
+  (1e7): no quantity of this workbench is larger in SI, so ``1e30`` is a typo, never a value.
+  Declare ranges with ``positive(range=...)``, ``nonnegative(range=...)`` or
+  :func:`bounded`; the schema docstring of each dataclass field states its range.
+* Canonical text: :func:`canonical` writes a loaded dataclass as TOML in SI with the field names
+  (floats as ``repr``, which round-trips exactly) and :func:`from_canonical` reads it back, so
+  that identity by content (a campaign's config hash) does not depend on paths, comments, key
+  order or degree rounding.
+* Reading: a missing file, a directory, an unreadable or non-UTF-8 file and bad TOML are each a
+  :class:`ConfigError` naming the path.
 """
 
 from __future__ import annotations
@@ -30,6 +43,9 @@ from typing import Any, TypeVar
 
 T = TypeVar("T")
 
+MAGNITUDE_MAX = 1e7
+"""Bound on the magnitude of any number field without a declared ``range`` (SI)."""
+
 _RULES = {
     "positive": (lambda v: v > 0, "must be > 0"),
     "nonnegative": (lambda v: v >= 0, "must be >= 0"),
@@ -45,19 +61,38 @@ class ConfigError(ValueError):
         super().__init__(f"{key}: {rule}")
 
 
-def positive(default: Any = dataclasses.MISSING) -> Any:
-    """Declare a dataclass field that must be > 0."""
-    return dataclasses.field(default=default, metadata={"rule": "positive"})
+def _meta(rule: str | None, range: tuple[float, float] | None) -> dict[str, Any]:
+    meta: dict[str, Any] = {}
+    if rule is not None:
+        meta["rule"] = rule
+    if range is not None:
+        lo, hi = range
+        if not lo <= hi:
+            raise ValueError(f"range {range}: lo must be <= hi")
+        meta["range"] = (float(lo), float(hi))
+    return meta
 
 
-def nonnegative(default: Any = dataclasses.MISSING) -> Any:
-    """Declare a dataclass field that must be >= 0."""
-    return dataclasses.field(default=default, metadata={"rule": "nonnegative"})
+def positive(default: Any = dataclasses.MISSING, *,
+             range: tuple[float, float] | None = None) -> Any:
+    """Declare a dataclass field that must be > 0 (and within ``range``, SI, when given)."""
+    return dataclasses.field(default=default, metadata=_meta("positive", range))
+
+
+def nonnegative(default: Any = dataclasses.MISSING, *,
+                range: tuple[float, float] | None = None) -> Any:
+    """Declare a dataclass field that must be >= 0 (and within ``range``, SI, when given)."""
+    return dataclasses.field(default=default, metadata=_meta("nonnegative", range))
 
 
 def unit_interval(default: Any = dataclasses.MISSING) -> Any:
     """Declare a dataclass field that must lie within [0, 1]."""
     return dataclasses.field(default=default, metadata={"rule": "unit"})
+
+
+def bounded(lo: float, hi: float, default: Any = dataclasses.MISSING) -> Any:
+    """Declare a dataclass field (or every element of a tuple field) within [lo, hi], SI."""
+    return dataclasses.field(default=default, metadata=_meta(None, (lo, hi)))
 
 
 def file_key(field_name: str) -> str:
@@ -100,18 +135,40 @@ def _check_number(key: str, value: Any, rule: str | None) -> float:
     return float(value)
 
 
-def _convert(key: str, ftype: Any, value: Any, rule: str | None, name: str) -> Any:
+def _check_range(key: str, name: str, si_value: float, file_value: float,
+                 bounds: tuple[float, float] | None, si: bool) -> None:
+    """Raise when ``si_value`` is outside ``bounds`` (SI) or beyond :data:`MAGNITUDE_MAX`."""
+    if bounds is None:
+        if abs(si_value) > MAGNITUDE_MAX:
+            raise ConfigError(key, f"must be within [-{MAGNITUDE_MAX:g}, {MAGNITUDE_MAX:g}] "
+                              f"(no plausible value is larger), got {file_value:g}")
+        return
+    lo, hi = bounds
+    if not lo <= si_value <= hi:
+        if not si:
+            lo, hi = _from_si(name, lo), _from_si(name, hi)
+        raise ConfigError(key, f"must be within [{lo:.6g}, {hi:.6g}] (plausible range), "
+                          f"got {file_value:g}")
+
+
+def _convert(key: str, ftype: Any, value: Any, rule: str | None, name: str,
+             bounds: tuple[float, float] | None = None, si: bool = False) -> Any:
     origin = typing.get_origin(ftype)
     if dataclasses.is_dataclass(ftype):
         if not isinstance(value, dict):
             raise ConfigError(key, "must be a table")
-        return from_dict(ftype, value, prefix=key + ".")
+        return from_dict(ftype, value, prefix=key + ".", si=si)
     if ftype is float:
-        return _to_si(name, _check_number(key, value, rule))
+        number = _check_number(key, value, rule)
+        si_value = number if si else _to_si(name, number)
+        _check_range(key, name, si_value, number, bounds, si)
+        return si_value
     if ftype is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(key, "must be an integer")
-        return int(_check_number(key, value, rule))
+        number = _check_number(key, value, rule)
+        _check_range(key, name, number, number, bounds, True)
+        return int(number)
     if ftype is bool:
         if not isinstance(value, bool):
             raise ConfigError(key, "must be true or false")
@@ -129,15 +186,16 @@ def _convert(key: str, ftype: Any, value: Any, rule: str | None, name: str) -> A
         elif len(args) != len(value):
             raise ConfigError(key, f"must have {len(args)} elements, got {len(value)}")
         return tuple(
-            _convert(f"{key}[{i}]", a, v, rule, name) for i, (a, v) in enumerate(zip(args, value))
+            _convert(f"{key}[{i}]", a, v, rule, name, bounds, si)
+            for i, (a, v) in enumerate(zip(args, value))
         )
     if origin in (types.UnionType, typing.Union):
         args = [a for a in typing.get_args(ftype) if a is not type(None)]
-        return _convert(key, args[0], value, rule, name)
+        return _convert(key, args[0], value, rule, name, bounds, si)
     raise TypeError(f"{key}: unsupported field type {ftype!r}")
 
 
-def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
+def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "", si: bool = False) -> T:
     """Build the frozen dataclass ``cls`` from a TOML table, validating every key.
 
     Parameters
@@ -148,6 +206,9 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
         The parsed TOML table.
     prefix
         Dotted path of this table, used in error messages.
+    si
+        The table uses the field names and SI values (the :func:`canonical` form), not the file
+        keys with degrees.
 
     Returns
     -------
@@ -157,10 +218,13 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     Raises
     ------
     ConfigError
-        Unknown, missing, non-finite or out-of-rule key (``__post_init__`` may raise it too).
+        Unknown, missing, non-finite, out-of-rule or out-of-range key (``__post_init__`` may
+        raise it too).
     """
+    if not isinstance(data, dict):
+        raise ConfigError(prefix.rstrip(".") or cls.__name__, "must be a table")
     hints = typing.get_type_hints(cls)
-    fields = {file_key(f.name): f for f in dataclasses.fields(cls) if f.init}
+    fields = {(f.name if si else file_key(f.name)): f for f in dataclasses.fields(cls) if f.init}
     for key in data:
         if key not in fields:
             raise ConfigError(prefix + key, f"unknown key (allowed: {', '.join(sorted(fields))})")
@@ -171,20 +235,35 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
                 raise ConfigError(prefix + key, "missing key")
             continue
         rule = f.metadata.get("rule")
-        kwargs[f.name] = _convert(prefix + key, hints[f.name], data[key], rule, f.name)
+        kwargs[f.name] = _convert(prefix + key, hints[f.name], data[key], rule, f.name,
+                                  f.metadata.get("range"), si)
     return cls(**kwargs)
 
 
 def read_table(path: str | os.PathLike) -> dict[str, Any]:
     """Parse a TOML file; a missing file or a syntax error is a :class:`ConfigError`."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(str(path), "is a directory, not a TOML file")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(str(path), "file not found") from None
+    except OSError as exc:
+        raise ConfigError(str(path), f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(path), f"not UTF-8 text (byte {exc.start})") from None
+    return loads_table(text, str(path))
+
+
+def loads_table(text: str, where: str = "<text>") -> dict[str, Any]:
+    """Parse TOML text; a syntax error is a :class:`ConfigError` naming ``where``."""
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), f"not valid TOML ({exc})") from None
+        raise ConfigError(where, f"not valid TOML ({' '.join(str(exc).split())})") from None
 
 
 def load(cls: type[T], path: str | os.PathLike) -> T:
@@ -192,22 +271,26 @@ def load(cls: type[T], path: str | os.PathLike) -> T:
     return from_dict(cls, read_table(path))
 
 
-def to_dict(obj: Any) -> dict[str, Any]:
-    """Return the TOML table of a dataclass instance (file units: degrees where the key says)."""
+def to_dict(obj: Any, si: bool = False) -> dict[str, Any]:
+    """Return the TOML table of a dataclass instance.
+
+    File units (degrees where the key says) by default; with ``si`` the field names and SI
+    values (the :func:`canonical` form).
+    """
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        out[file_key(f.name)] = _plain(f.name, value)
+        out[f.name if si else file_key(f.name)] = _plain(f.name, value, si)
     return out
 
 
-def _plain(name: str, value: Any) -> Any:
+def _plain(name: str, value: Any, si: bool = False) -> Any:
     if dataclasses.is_dataclass(value):
-        return to_dict(value)
+        return to_dict(value, si)
     if isinstance(value, tuple):
-        return [_plain(name, v) for v in value]
+        return [_plain(name, v, si) for v in value]
     if isinstance(value, float):
-        return _from_si(name, value)
+        return value if si else _from_si(name, value)
     return value
 
 
@@ -248,18 +331,40 @@ def dumps(obj: Any, header: str = "") -> str:
     return dumps_table(to_dict(obj), header)
 
 
+def canonical(obj: Any) -> str:
+    """Return the canonical text of a dataclass instance: TOML, field names, SI, exact floats.
+
+    Two instances are equal in content exactly when their canonical texts are equal; the text is
+    what a campaign stores and hashes (identity by content, docs/design.md).
+    """
+    return dumps_table(to_dict(obj, si=True))
+
+
+def from_canonical(cls: type[T], text: str, where: str = "<canonical text>") -> T:
+    """Rebuild (and validate) a dataclass from its :func:`canonical` text, bit for bit."""
+    return from_dict(cls, loads_table(text, where), prefix="", si=True)
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename: never half a file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; outputs follow the umask
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    """Return the process umask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def dump(obj: Any, path: str | os.PathLike, header: str = "") -> None:

@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numba
 import numpy as np
-
 from marsbrake.dynamics import Plant, VehicleParams, layout
 from marsbrake.dynamics.plant import _rhs, _rk4_inplace
 from marsbrake.dynamics.sensor_kernels import (

@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from marsbrake.dynamics import Plant, VehicleParams, initial_state, layout
 from marsbrake.gnc import TABLE1
 

@@ -4,6 +4,11 @@ The limits are defined once, in :class:`TouchdownLimits` (DESIGN.md, paper sec. 
 cause of failure is either a flight cause the simulator reports (:data:`FLIGHT_CAUSES`: the
 vehicle did not land properly) or, for a vehicle that landed, the first broken limit in the
 order of :data:`LIMIT_CAUSES`. Failed cases are kept and counted, never dropped.
+
+The touchdown check judges the *magnitude* of the contact speed: a vehicle that meets the ground
+moving up is not a soft landing. A flight whose vertical speed at "contact" points up never
+descended onto the ground (a start that climbs, a run that ends at once): it fails with cause
+``"no-descent"``, whatever its other values.
 """
 
 from __future__ import annotations
@@ -15,7 +20,8 @@ from dataclasses import dataclass
 # a landed case broke a limit; first broken one wins, in this order
 LIMIT_CAUSES = ("hard-landing", "tip-over", "horizontal-speed", "fuel-budget", "withdrawal")
 # the simulator reports these; "exception: <type>: <message>" is set by the campaign runner
-FLIGHT_CAUSES = ("fuel-exhausted", "dvdm-induced", "non-finite", "timeout", "exception")
+FLIGHT_CAUSES = ("fuel-exhausted", "dvdm-induced", "non-finite", "timeout", "exception",
+                 "no-descent")
 CAUSES = LIMIT_CAUSES + FLIGHT_CAUSES
 MODE_TIMES = ("t_ip6_s", "t_ip7_s", "t_ip8_s", "t_ip9_s", "t_ip10_s", "t_ip11_s")
 TOUCHDOWN_QUANTITIES = (
@@ -60,8 +66,11 @@ def judge(limits: TouchdownLimits, vertical_speed_m_s: float, horizontal_speed_m
     ----------
     limits
         The limits.
-    vertical_speed_m_s, horizontal_speed_m_s
-        [m/s] contact speeds (magnitudes).
+    vertical_speed_m_s
+        [m/s] vertical contact speed, down positive; its magnitude is judged, and an upward
+        value (negative) is the flight cause ``"no-descent"``.
+    horizontal_speed_m_s
+        [m/s] horizontal contact speed (its magnitude is judged).
     tilt_deg
         [deg] angle of the longitudinal axis from the vertical at contact.
     fuel_fraction
@@ -76,9 +85,9 @@ def judge(limits: TouchdownLimits, vertical_speed_m_s: float, horizontal_speed_m
         Flags and the first broken limit in :data:`LIMIT_CAUSES` order.
     """
     flags = (
-        vertical_speed_m_s <= limits.vertical_speed_max_m_s,
-        tilt_deg <= limits.tilt_max_deg,
-        horizontal_speed_m_s <= limits.horizontal_speed_max_m_s,
+        abs(vertical_speed_m_s) <= limits.vertical_speed_max_m_s,
+        abs(tilt_deg) <= limits.tilt_max_deg,
+        abs(horizontal_speed_m_s) <= limits.horizontal_speed_max_m_s,
         fuel_fraction <= limits.fuel_fraction_max,
         withdrawal_m >= limits.withdrawal_min_m,
     )
@@ -88,6 +97,8 @@ def judge(limits: TouchdownLimits, vertical_speed_m_s: float, horizontal_speed_m
                                             fuel_fraction))
     if not finite:
         cause = "non-finite"
+    elif vertical_speed_m_s < 0.0:
+        cause = "no-descent"
     return LimitChecks(flags[0], flags[2], flags[1], flags[3], flags[4], cause)
 
 

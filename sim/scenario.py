@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from marsbrake import tomlio
-from marsbrake.tomlio import ConfigError, nonnegative, positive
+from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
 
 SCENARIO_DIR = Path(__file__).parent / "data" / "scenarios"
 Vec3 = tuple[float, float, float]
@@ -22,35 +22,39 @@ class Scenario:
     """Initial conditions and environment of one landing (SI; the file gives degrees)."""
 
     name: str
-    height_m: float = positive()
-    """[m] start height above the ground."""
-    vertical_speed_m_s: float = positive()
-    """[m/s] descent speed at start (down positive; the paper's Vr0 = -33 is 33 here)."""
-    horizontal_speed_m_s: float = nonnegative()
-    """[m/s] horizontal speed (drift) at start."""
+    height_m: float = positive(range=(1.0, 2.0e4))
+    """[m] start height above the ground; plausible 1 m - 20 km."""
+    vertical_speed_m_s: float = positive(range=(0.1, 500.0))
+    """[m/s] descent speed at start (down positive; the paper's Vr0 = -33 is 33 here);
+    plausible 0.1 - 500 m/s."""
+    horizontal_speed_m_s: float = nonnegative(range=(0.0, 300.0))
+    """[m/s] horizontal speed (drift) at start; plausible 0 - 300 m/s."""
     start_mode: int = 6
     """1: at parachute deployment (the cyclogram ip = 1..5 first); 6: under the parachute, the
     engine-start forecast sets the separation height; 8: at separation, from the state below."""
-    horizontal_azimuth_rad: float = 0.0
-    """[rad] direction of the drift, from X_l towards Y_l."""
-    body_rate_B_rad_s: Vec3 = (0.0, 0.0, 0.0)
-    """[rad/s] body rates at casing separation."""
+    horizontal_azimuth_rad: float = bounded(-2 * math.pi, 2 * math.pi, 0.0)
+    """[rad] direction of the drift, from X_l towards Y_l; within +-360 deg."""
+    body_rate_B_rad_s: Vec3 = bounded(-math.radians(180.0), math.radians(180.0), (0.0, 0.0, 0.0))
+    """[rad/s] body rates at casing separation; each within +-180 deg/s."""
     tilt_rad: float = nonnegative(0.0)
     """[rad] tilt of X_b from the vertical at start."""
-    tilt_azimuth_rad: float = 0.0
-    """[rad] direction of that tilt."""
-    cm_offset_B_m: Vec3 = (0.0, 0.0, 0.0)
-    """[m] centre-of-mass offset from the thrust axis (paper's worst case: 0.01 m)."""
-    nav_attitude_error_rad: Vec3 = (0.0, 0.0, 0.0)
-    """[rad] initial navigation attitude error, rotation vector in body axes (paper: 2 deg)."""
+    tilt_azimuth_rad: float = bounded(-2 * math.pi, 2 * math.pi, 0.0)
+    """[rad] direction of that tilt; within +-360 deg."""
+    cm_offset_B_m: Vec3 = bounded(-0.5, 0.5, (0.0, 0.0, 0.0))
+    """[m] centre-of-mass offset from the thrust axis (paper's worst case: 0.01 m); each
+    component within +-0.5 m."""
+    nav_attitude_error_rad: Vec3 = bounded(-math.radians(45.0), math.radians(45.0),
+                                           (0.0, 0.0, 0.0))
+    """[rad] initial navigation attitude error, rotation vector in body axes (paper: 2 deg);
+    each component within +-45 deg."""
     ground_slope_rad: float = nonnegative(0.0)
     """[rad] ground slope (paper: up to 15 deg)."""
-    ground_slope_azimuth_rad: float = 0.0
-    """[rad] direction of steepest ascent."""
-    withdrawal_min_m: float = nonnegative(80.0)
-    """[m] required distance from the separation point (0: not judged)."""
-    time_limit_s: float = positive(150.0)
-    """[s] the flight is a timeout after this long."""
+    ground_slope_azimuth_rad: float = bounded(-2 * math.pi, 2 * math.pi, 0.0)
+    """[rad] direction of steepest ascent; within +-360 deg."""
+    withdrawal_min_m: float = nonnegative(80.0, range=(0.0, 1.0e4))
+    """[m] required distance from the separation point (0: not judged); at most 10 km."""
+    time_limit_s: float = positive(150.0, range=(1.0, 3600.0))
+    """[s] the flight is a timeout after this long; 1 s - 1 h."""
 
     def __post_init__(self) -> None:
         if self.start_mode not in (1, 6, 8):

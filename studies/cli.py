@@ -1,7 +1,9 @@
 """The ``marsbrake`` command line: one subcommand per job, a module per subcommand.
 
-Exit codes: 0 done, 1 a check failed, 2 bad input (one line naming the key and the rule, no
-traceback), 3 no solution (infeasible problem or a solver that did not converge).
+Exit codes: 0 done, 1 a check failed, 2 bad input (one line on stderr naming the key or option
+and the rule, no traceback, nothing written), 3 no solution (infeasible problem or a solver that
+did not converge), 4 interrupted by the environment (a Dask cluster lost for longer than
+``--cluster-timeout``; the run directory is intact and resumes with ``--resume``).
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ import argparse
 import importlib
 import sys
 
-from marsbrake.studies.errors import UsageError
+from marsbrake.studies.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Interrupted, UsageError
+
 from marsbrake.tomlio import ConfigError
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int
@@ -20,19 +23,30 @@ COMMANDS = {
     "simulate": "marsbrake.studies.cmd_simulate",
     "montecarlo": "marsbrake.studies.cmd_montecarlo",
 }
+EPILOG = ("exit codes: 0 done, 1 a check failed, 2 bad input, 3 no solution, "
+          "4 interrupted (cluster lost; resume the run directory)")
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit 2 through :func:`main`)."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        raise UsageError(f"{self.prog.split()[-1]}: {' '.join(message.split())}")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="marsbrake",
         description="Workbench for the active-braking phase of a Mars soft landing.",
+        epilog=EPILOG,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(module_name)
         doc = (module.__doc__ or "").strip().splitlines()[0]
-        p = sub.add_parser(name, help=doc, description=doc)
+        p = sub.add_parser(name, help=doc, description=doc, epilog=EPILOG,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
     return parser
@@ -40,12 +54,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if a in COMMANDS), "")
+    prefix = f"marsbrake {command}".strip()
     try:
+        args = build_parser().parse_args(argv)
         return int(args._run(args))
     except (ConfigError, UsageError) as exc:
-        print(f"marsbrake {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"{prefix}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Interrupted as exc:
+        print(f"{prefix}: interrupted: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

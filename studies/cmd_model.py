@@ -6,9 +6,9 @@ import argparse
 import math
 
 import numpy as np
-
 from marsbrake.dynamics import load_vehicle
 from marsbrake.sim.model_checks import run_checks
+from marsbrake.studies import checks
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,7 +60,7 @@ def vehicle_table(vehicle) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the table, run the checks; exit 1 if any check fails."""
-    vehicle = load_vehicle(args.vehicle)
+    vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
     print(vehicle_table(vehicle))
     print("\nself-checks")
     results = run_checks(vehicle)

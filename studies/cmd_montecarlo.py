@@ -1,47 +1,72 @@
-"""Run a Monte Carlo landing campaign (dispersions, faults) and report its statistics."""
+"""Run a Monte Carlo landing campaign (dispersions, faults) and report its statistics.
+
+Every file the campaign reads (gains, vehicle, dispersions) is loaded and checked, and every
+path it writes (run directory, --json, --plot) is checked, before the first case flies. The
+default run directory is ``runs/montecarlo/seed<S>-n<N>`` in the current directory; when that
+exists, a complete run of the same campaign (equal config hash) found there or in a sibling
+``seed<S>-n<N>-*`` is reported again, otherwise a new sibling named after the UTC time is used.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
-from marsbrake.sim.campaign import (
-    DEFAULT_CASE_FUNCTION,
-    SELFTEST_CASE_FUNCTION,
-    CampaignConfig,
+from marsbrake.dynamics import load_vehicle
+from marsbrake.gnc.gains import load_gains
+from marsbrake.sim.campaign.config import N_MAX, CampaignConfig
+from marsbrake.sim.campaign.dispersions import load_dispersions
+from marsbrake.sim.campaign.executors import CLUSTER_TIMEOUT_S, ClusterLost, default_workers
+from marsbrake.sim.campaign.faults import parse_faults
+from marsbrake.sim.campaign.run import (
     CampaignResult,
+    capped_workers,
+    find_complete_run,
     load_config,
-    resolve_case_function,
+    new_run_dir,
     run_campaign,
 )
-from marsbrake.sim.dispersions import load_dispersions
-from marsbrake.sim.faults import parse_faults
-from marsbrake.studies.errors import UsageError
+from marsbrake.studies import checks
+from marsbrake.studies.errors import Interrupted, UsageError
+
 from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
 # options that define a campaign: a resumed campaign takes them from its run directory
-_CONFIG_OPTIONS = ("gains", "dispersions", "faults", "n", "seed", "selftest", "chunk_size")
+_CONFIG_OPTIONS = ("gains", "vehicle", "dispersions", "faults", "n", "seed", "selftest",
+                   "chunk_size")
+_SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
+WORKERS_MAX = 1024
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``marsbrake montecarlo``."""
     parser.add_argument("--gains", metavar="FILE", help="gain set TOML (default: the flight one)")
+    parser.add_argument("--vehicle", metavar="FILE",
+                        help="vehicle TOML (default: the reference lander)")
     parser.add_argument("--dispersions", metavar="FILE",
                         help="dispersion TOML (default: sim/data/dispersions.toml)")
     parser.add_argument("--faults", metavar="LIST",
                         help="comma-separated faults, or 'all' (default: none)")
-    parser.add_argument("--n", type=int, metavar="N", help="number of cases (default 1000)")
+    parser.add_argument("--n", type=int, metavar="N",
+                        help=f"number of cases, 1..{N_MAX} (default 1000)")
     parser.add_argument("--seed", type=int, metavar="S", help="campaign seed (default 0)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="K",
-                       help="local worker processes (default: the usable cores)")
+                       help="local worker processes (default and cap: the usable cores, and "
+                            "at most the cases)")
     where.add_argument("--scheduler", metavar="ADDR",
                        help="address tcp://HOST:PORT of a running Dask scheduler")
+    parser.add_argument("--cluster-timeout", type=float, metavar="S", dest="cluster_timeout",
+                        help=f"[s] give up (exit 4, run directory resumable) when the Dask "
+                             f"scheduler or every worker is lost this long (default "
+                             f"{CLUSTER_TIMEOUT_S:g})")
     parser.add_argument("--out", metavar="RUN_DIR",
-                        help="run directory (default: runs/montecarlo/seed<S>-n<N>)")
+                        help="run directory (default: runs/montecarlo/seed<S>-n<N>, in the "
+                             "current directory; a time-stamped sibling if that exists)")
     parser.add_argument("--resume", metavar="RUN_DIR",
                         help="finish an interrupted campaign from its run directory")
     parser.add_argument("--json", metavar="OUT", help="write the statistics as JSON")
@@ -54,39 +79,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+def case_function(model: str):
+    """Return the case function of a case model (imported only when a campaign runs)."""
+    if model == "selftest":
+        from marsbrake.sim.campaign.selftest import selftest_case
+
+        return selftest_case
+    from marsbrake.sim.campaign.case import fly_case
+
+    return fly_case
+
+
 def build_config(args: argparse.Namespace) -> CampaignConfig:
-    """Validate the options into a campaign config (faults and dispersions checked now).
+    """Load and check every input into a campaign config (nothing runs yet).
 
     Raises
     ------
     tomlio.ConfigError
-        Bad dispersion file or unknown fault.
+        A file broke a rule (named by key), or an unknown fault.
     UsageError
-        Bad numbers.
+        A bad option value or path.
     """
-    faults = parse_faults(args.faults)
-    disp = str(Path(args.dispersions).resolve()) if args.dispersions else None
-    load_dispersions(disp)  # report a bad file before anything runs
-    gains = str(Path(args.gains).resolve()) if args.gains else None
-    if gains is not None and not Path(gains).is_file():
-        raise UsageError(f"--gains {args.gains}: file not found")
     n = 1000 if args.n is None else args.n
     seed = 0 if args.seed is None else args.seed
-    if n <= 0 or seed < 0:
-        raise UsageError("--n must be > 0 and --seed >= 0")
-    return CampaignConfig(
-        n=n, seed=seed, faults=faults, gains_path=gains, dispersions_path=disp,
-        case_function=SELFTEST_CASE_FUNCTION if args.selftest else DEFAULT_CASE_FUNCTION,
-        chunk_size=args.chunk_size or 16,
-    )
-
-
-def _case_function(spec: str):
-    try:
-        return resolve_case_function(spec)
-    except (ImportError, AttributeError) as exc:
-        raise UsageError(f"case function {spec} is not available ({exc}); "
-                         "try --selftest") from None
+    if not 1 <= n <= N_MAX:
+        raise UsageError(f"--n must be within [1, {N_MAX}], got {n} (a campaign holds its "
+                         "outcomes in memory; run more cases as campaigns with other seeds)")
+    if seed < 0 or seed >= 2**63:
+        raise UsageError(f"--seed must be within [0, 2**63 - 1], got {seed}")
+    chunk = 16 if args.chunk_size is None else args.chunk_size
+    if chunk < 1:
+        raise UsageError(f"--chunk-size must be >= 1, got {chunk}")
+    faults = parse_faults(args.faults)
+    gains = load_gains(checks.input_file("--gains", args.gains))
+    vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
+    disp = load_dispersions(checks.input_file("--dispersions", args.dispersions))
+    return CampaignConfig(n=n, seed=seed, faults=faults, gains=gains, vehicle=vehicle,
+                          dispersions=disp,
+                          case_model="selftest" if args.selftest else "closed-loop",
+                          chunk_size=min(chunk, n))
 
 
 def report(result: CampaignResult) -> str:
@@ -96,6 +127,9 @@ def report(result: CampaignResult) -> str:
              f"{s.success_rate:.4f}, 90 % lower bound {s.success_lower_bound_90:.4f}",
              f"wall time {result.wall_time_s:.1f} s ({result.n_run} run now, "
              f"{result.n_resumed} resumed, {result.n_worker_failures} chunks lost to workers)"]
+    if result.n_dropped:
+        lines.append(f"{result.n_dropped} recorded rows did not prove they belong to this "
+                     "campaign (check value, case id): dropped and run again")
     if s.failures:
         lines.append("failures: " + ", ".join(f"{k} {v}" for k, v in s.failures.items()))
     lines.append(f"{'quantity':<22} {'p50':>10} {'p99':>10} {'p99.73':>10}")
@@ -103,37 +137,76 @@ def report(result: CampaignResult) -> str:
         lines.append(f"{name:<22} {p['50']:>10.4g} {p['99']:>10.4g} {p['99.73']:>10.4g}")
     lines.append("worst: " + ", ".join(f"{w['quantity']} case {w['case_id']}"
                                        for w in s.worst_cases if w["rank"] == 1))
+    lines.append(f"config sha256 {result.config_hash}")
     lines.append(f"outcome sha256 {s.outcome_sha256}")
     return "\n".join(lines)
 
 
+def _check_options(args: argparse.Namespace) -> None:
+    """Check the options that need no file: workers, scheduler, timeout, output paths."""
+    if args.workers is not None and not 1 <= args.workers <= WORKERS_MAX:
+        raise UsageError(f"--workers must be within [1, {WORKERS_MAX}], got {args.workers}")
+    if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
+        raise UsageError(f"--scheduler {args.scheduler!r}: must be an address like "
+                         "tcp://HOST:PORT")
+    if args.cluster_timeout is not None and not 0.5 <= args.cluster_timeout <= 86400:
+        raise UsageError(f"--cluster-timeout must be within [0.5, 86400] s, got "
+                         f"{args.cluster_timeout}")
+    checks.output_file("--json", args.json)
+    checks.output_file("--plot", args.plot)
+    checks.output_dir("--out", args.out)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run or resume the campaign; write the run directory, the JSON and the plot."""
-    if args.workers is not None and args.workers < 1:
-        raise UsageError("--workers must be >= 1")
+    _check_options(args)
+    stored = None
     if args.resume:
         given = [f"--{o.replace('_', '-')}" for o in _CONFIG_OPTIONS
                  if getattr(args, o) is not None]
         if given or args.out:
             raise UsageError(f"--resume takes the campaign from RUN_DIR; drop "
                              f"{', '.join(given + (['--out'] if args.out else []))}")
+        checks.input_dir("--resume", args.resume)
+        checks.output_dir("--resume", args.resume)
         run_dir, config = Path(args.resume), load_config(args.resume)
     else:
         config = build_config(args)
-        run_dir = Path(args.out) if args.out else DEFAULT_RESULTS / f"seed{config.seed}-n{config.n}"
-        if (run_dir / "summary.json").exists():
-            raise UsageError(f"{run_dir} already holds a campaign: --resume {run_dir}, "
-                             "or choose another --out")
-    case_fn = _case_function(config.case_function)
-    result = run_campaign(config, case_fn, workers=args.workers, scheduler=args.scheduler,
-                          run_dir=run_dir, resume=bool(args.resume),
-                          progress=not args.no_progress)
+        if args.out:
+            run_dir = Path(args.out)
+            if (run_dir / "summary.json").exists():
+                raise UsageError(f"{run_dir} already holds a campaign: --resume {run_dir}, "
+                                 "or choose another --out")
+        else:
+            base = DEFAULT_RESULTS / f"seed{config.seed}-n{config.n}"
+            stored = find_complete_run(base, config)
+            run_dir = stored.run_dir if stored is not None else new_run_dir(base)
+            checks.output_dir("--out", run_dir)
+    if stored is not None:
+        result = stored
+        print(f"the same campaign (config sha256 {config.hash[:12]}) is complete in "
+              f"{run_dir}: its result again")
+    else:
+        if args.scheduler is None and args.workers is not None:
+            used = capped_workers(args.workers, config.n)
+            if used < args.workers:
+                print(f"note: --workers {args.workers} capped at {used} (the cases and the "
+                      f"{default_workers()} usable cores)")
+        timeout = CLUSTER_TIMEOUT_S if args.cluster_timeout is None else args.cluster_timeout
+        try:
+            result = run_campaign(config, case_function(config.case_model),
+                                  workers=args.workers, scheduler=args.scheduler,
+                                  run_dir=run_dir, resume=bool(args.resume),
+                                  progress=not args.no_progress, cluster_timeout_s=timeout)
+        except ClusterLost as exc:
+            raise Interrupted(f"{exc}; the run directory {run_dir} is intact: "
+                              f"marsbrake montecarlo --resume {run_dir}") from None
     print(report(result))
     print(f"run directory {run_dir}")
     if args.json:
         atomic_write_text(args.json, json.dumps(result.to_json(), indent=2) + "\n")
     if args.plot:
-        from marsbrake.sim.campaign_plots import plot_campaign  # matplotlib only when asked
+        from marsbrake.sim.campaign.plots import plot_campaign  # matplotlib only when asked
 
         plot_campaign(result.outcomes, config.limits, args.plot)
     sys.stdout.flush()

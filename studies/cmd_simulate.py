@@ -8,8 +8,10 @@ import sys
 
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.closed_loop import NonFiniteStateError, fly
-from marsbrake.sim.scenario import load_scenario
+from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
+from marsbrake.studies import checks
 from marsbrake.studies.errors import UsageError
+
 from marsbrake.tomlio import atomic_write_text
 
 
@@ -17,8 +19,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``marsbrake simulate``."""
     parser.add_argument("--replay", nargs=2, metavar=("RUN_DIR", "CASE_ID"),
                         help="re-fly one case of a Monte Carlo run")
+    names = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
     parser.add_argument("--scenario", default="paper-worst", metavar="NAME|FILE",
-                        help="nominal, paper-worst, paper-withdrawal, or a TOML file")
+                        help=f"a built-in scenario ({names}) or a TOML file "
+                             "(default: paper-worst)")
     parser.add_argument("--gains", metavar="FILE",
                         help="gain set (default results/gains/paper.toml)")
     parser.add_argument("--json", metavar="OUT", help="write the report as JSON")
@@ -55,10 +59,21 @@ def format_report(name: str, report) -> str:
     return "\n".join(lines)
 
 
+def check_paths(args: argparse.Namespace) -> None:
+    """Check every path the command reads or writes before the flight."""
+    checks.input_file("--gains", args.gains)
+    if args.scenario.endswith(".toml") or "/" in args.scenario:
+        checks.input_file("--scenario", args.scenario)
+    for option in ("json", "telemetry", "plot"):
+        checks.output_file(f"--{option}", getattr(args, option))
+    if args.replay:
+        checks.input_dir("--replay", args.replay[0])
+
+
 def _replay(run_dir: str, case_id: str):
     """Fly one recorded case of a campaign again (its config, seed and case id)."""
-    from marsbrake.sim.campaign import load_case
-    from marsbrake.sim.case import fly_case_result
+    from marsbrake.sim.campaign.case import fly_case_result
+    from marsbrake.sim.campaign.run import load_case
 
     try:
         cid = int(case_id)
@@ -68,11 +83,12 @@ def _replay(run_dir: str, case_id: str):
     result, faults, scenario = fly_case_result(replay.config, cid)
     if faults.names:
         print(f"faults: {faults.as_record()}")
-    return result, scenario, load_gains(replay.config.gains_path)
+    return result, scenario, replay.config.gains
 
 
 def run(args: argparse.Namespace) -> int:
     """Fly, print, write the requested files; exit 0 landed, 1 a limit broken."""
+    check_paths(args)
     try:
         if args.replay:
             result, scenario, gains = _replay(*args.replay)

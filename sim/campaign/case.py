@@ -1,7 +1,7 @@
 """One Monte Carlo case: a dispersion sample and a fault draw made into one closed-loop landing.
 
 ``fly_case(config, case_id)`` is the campaign's case function: everything it draws comes from the
-generators of ``case_id`` (:func:`sim.campaign.case_generators`), so a case flies the same on any
+generators of ``case_id`` (:func:`.seeds.case_generators`), so a case flies the same on any
 worker and back end, and ``marsbrake simulate --replay RUN_DIR CASE_ID`` re-flies it alone.
 ``fly_case`` flies the compiled loop (:mod:`sim.fast_loop`); :func:`fly_case_result` (replays,
 plots) the readable reference :func:`sim.closed_loop.fly`: the same landing, bit for bit
@@ -15,27 +15,33 @@ Mapping of the dispersion quantities (``sim/data/dispersions.toml``):
 * centre-of-mass offset, thrust, Isp, inertia and lag factors, a stuck LTE, a weak chamber ->
   the plant's dispersion vector ``p``; mass factor -> separation mass (same propellant load);
 * IMU biases, per-axis scale factors, noise scales and DVDM noise scales -> the sensor models.
+
+The gains, vehicle and sensors are the config's own objects (identity by content); the only
+cache is the compiled :class:`Plant` of a vehicle, keyed by the hash of the vehicle's canonical
+text, so that a vehicle file rewritten in place can never fly the old plant.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
-from functools import lru_cache
 
 import numpy as np
-
-from marsbrake.dynamics import Plant, layout, load_vehicle
-from marsbrake.dynamics.sensors import SensorParams, load_sensors
+from marsbrake.dynamics import Plant, VehicleParams, layout
+from marsbrake.dynamics.sensors import SensorParams
 from marsbrake.dynamics.terrain import Terrain
-from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.gnc.gains import GainSet
 
-from .campaign import CampaignConfig, case_generators
-from .closed_loop import LandingResult, NonFiniteStateError, fly
-from .fast_loop import fly_fast
+from marsbrake import tomlio
+
+from ..closed_loop import LandingResult, NonFiniteStateError, fly
+from ..fast_loop import fly_fast
+from ..outcome import CaseOutcome, make_outcome
+from ..scenario import Scenario
+from .config import CampaignConfig
 from .faults import FaultDraw, draw_faults
-from .outcome import CaseOutcome, make_outcome
-from .scenario import Scenario
+from .seeds import case_generators
 
 PARACHUTE_LEAD_S = 5.0
 """[s] of parachute descent before the forecast engine-start height."""
@@ -44,10 +50,19 @@ NAV_ERROR_LIMITS = (1.0, 0.5)
 at touchdown is counted as DVDM-induced (the DVDM is what keeps h and V observable)."""
 
 
-@lru_cache(maxsize=4)
-def _world(gains_path, vehicle_path):
-    vehicle = load_vehicle(vehicle_path)
-    return load_gains(gains_path), vehicle, load_sensors(), Plant(vehicle)
+_PLANTS: dict[str, Plant] = {}
+_PLANTS_MAX = 4
+
+
+def plant_of(vehicle: VehicleParams) -> Plant:
+    """Return the compiled plant of ``vehicle``, cached by the SHA-256 of its canonical text."""
+    key = hashlib.sha256(tomlio.canonical(vehicle).encode()).hexdigest()
+    plant = _PLANTS.get(key)
+    if plant is None:
+        if len(_PLANTS) >= _PLANTS_MAX:
+            _PLANTS.pop(next(iter(_PLANTS)))
+        plant = _PLANTS[key] = Plant(vehicle)
+    return plant
 
 
 def start_height_m(gains: GainSet, vertical_speed_m_s: float) -> float:
@@ -112,9 +127,10 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
 
     Everything is drawn from the case's generators; the noise generator is passed on, fresh.
     """
-    gains, vehicle, sensors, plant = _world(config.gains_path, config.vehicle_path)
+    gains, vehicle, sensors = config.gains, config.vehicle, config.sensors
+    plant = plant_of(vehicle)
     gens = case_generators(config.seed, case_id)
-    d = config.dispersions().sample(gens.dispersions)
+    d = config.dispersions.sample(gens.dispersions)
     faults = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
     scenario = case_scenario(case_id, d, gains)
     kwargs = dict(gains=gains, vehicle=vehicle, sensors=case_sensors(sensors, d),

@@ -20,6 +20,14 @@ File format (``sim/data/dispersions.toml`` is the default and documents every en
     direction = "radial"          # ... along a random unit vector: "sphere" (3-D) or "radial"
                                   # (in the body Y-Z plane, perpendicular to the thrust axis X_b)
 
+Plausibility and sign rules: every quantity has a physical range (:data:`RANGES`, SI; e.g. the
+descent speed is down-positive and within [1, 200] m/s, a mass factor within [0.5, 1.5]). The
+support of each entry must lie in it -- [low, high] for "uniform", mean +- sigma3 for "normal",
+the value for "constant"; for a quantity with a random direction, +- the magnitude -- or the file
+is refused, naming the key and the range. A normal draw beyond 3 sigma is clipped to the range,
+so that no sample can break the sign rule (with the shipped file the clip is never reached:
+its ranges lie beyond 37 sigma, the farthest a draw goes).
+
 Degree keys follow :mod:`tomlio`: a table ``foo_deg`` fills ``foo_rad``, ``foo_deg_s`` fills
 ``foo_rad_s``; the values (low, high, mean, sigma3, value) are converted. Every quantity of
 :data:`QUANTITIES` must be present, and no other.
@@ -43,9 +51,9 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtri
 
-from marsbrake.tomlio import ConfigError, file_key, read_table
+from marsbrake.tomlio import ConfigError, file_key, loads_table, read_table
 
-DEFAULT_DISPERSIONS = Path(__file__).parent / "data" / "dispersions.toml"
+DEFAULT_DISPERSIONS = Path(__file__).parents[1] / "data" / "dispersions.toml"
 
 # quantity (SI name) -> size; the closed loop consumes exactly these names
 QUANTITIES: dict[str, int] = {
@@ -71,6 +79,33 @@ QUANTITIES: dict[str, int] = {
     "thrust_lag_scale": 1,           # [-] factor on the thrust lag
     "ground_slope_rad": 1,           # [rad] ground slope
     "ground_slope_azimuth_rad": 1,   # [rad] downhill direction in the landing frame
+}
+_DEG = math.pi / 180.0
+_TURN = 2.0 * math.pi
+# quantity -> (lo, hi) [SI], the physical plausibility (and sign) range of every component
+RANGES: dict[str, tuple[float, float]] = {
+    "vertical_speed_m_s": (1.0, 200.0),            # down positive: an upward start never lands
+    "horizontal_speed_m_s": (0.0, 100.0),
+    "horizontal_azimuth_rad": (-_TURN, 2.0 * _TURN),
+    "body_rate_B_rad_s": (-90.0 * _DEG, 90.0 * _DEG),
+    "cm_offset_B_m": (-0.5, 0.5),
+    "nav_attitude_error_rad": (-45.0 * _DEG, 45.0 * _DEG),
+    "gyro_bias_B_rad_s": (-1.0 * _DEG, 1.0 * _DEG),
+    "gyro_scale_factor": (0.9, 1.1),
+    "gyro_noise_scale": (0.0, 10.0),
+    "accel_bias_B_m_s2": (-1.0, 1.0),
+    "accel_scale_factor": (0.9, 1.1),
+    "accel_noise_scale": (0.0, 10.0),
+    "dvdm_range_noise_scale": (0.0, 10.0),
+    "dvdm_velocity_noise_scale": (0.0, 10.0),
+    "thrust_scale": (0.5, 1.5),
+    "isp_scale": (0.5, 1.5),
+    "mass_scale": (0.5, 1.5),
+    "inertia_scale": (0.5, 1.5),
+    "drive_lag_scale": (0.1, 5.0),
+    "thrust_lag_scale": (0.1, 5.0),
+    "ground_slope_rad": (0.0, 30.0 * _DEG),
+    "ground_slope_azimuth_rad": (-_TURN, 2.0 * _TURN),
 }
 DISTRIBUTIONS = ("constant", "normal", "uniform")
 DIRECTIONS = ("none", "radial", "sphere")
@@ -136,7 +171,7 @@ class Dispersions:
             # a fixed block per quantity, whatever its distribution (common random numbers)
             u = rng.random(d.size + _EXTRA)
             u = np.clip(u, 1e-300, None)  # random() may return 0.0: keep ndtri finite
-            value = d.transform(u)
+            value = np.clip(d.transform(u), *RANGES[d.name])  # the sign rule holds per sample
             out[d.name] = float(value[0]) if d.size == 1 else value
         return out
 
@@ -149,6 +184,23 @@ class Dispersions:
             else:
                 out[d.name] = np.zeros(d.size) if d.direction != "none" else np.full(d.size, d.mean)
         return out
+
+    def canonical_text(self) -> str:
+        """TOML text of the entries in SI with the quantity names (exact floats).
+
+        :func:`dispersions_from_text` reads it back to an equal object; it is what a campaign
+        stores and hashes (comments, key order, degrees and the path do not count).
+        """
+        lines = []
+        for d in self.entries:
+            lines += ["", f"[{d.name}]", f'distribution = "{d.distribution}"']
+            if d.distribution == "constant":
+                lines.append(f"value = {d.a!r}")
+            else:
+                k1, k2 = _PARAMS[d.distribution]
+                lines += [f"{k1} = {d.a!r}", f"{k2} = {d.b!r}"]
+            lines += [f"size = {d.size}", f'direction = "{d.direction}"']
+        return "\n".join(lines).lstrip("\n") + "\n"
 
     @property
     def config_hash(self) -> str:
@@ -192,7 +244,8 @@ def _parse_entry(table_key: str, name: str, table: Any, factor: float) -> Disper
         raise ConfigError(f"{table_key}.low",
                           f"must be <= {table_key}.high, got {table['low']} > {table['high']}")
     size = QUANTITIES[name]
-    if "size" in table and table["size"] != size:
+    _check_range(table_key, name, dist, a, b, factor, table.get("direction", "none"))
+    if "size" in table and (isinstance(table["size"], bool) or table["size"] != size):
         raise ConfigError(f"{table_key}.size", f"must be {size} for this quantity")
     direction = table.get("direction", "none")
     if direction not in DIRECTIONS:
@@ -201,6 +254,33 @@ def _parse_entry(table_key: str, name: str, table: Any, factor: float) -> Disper
     if direction != "none" and size != 3:
         raise ConfigError(f"{table_key}.direction", "only a 3-vector quantity can have one")
     return Dispersion(name, dist, a, b, size, direction)
+
+
+def _check_range(table_key: str, name: str, dist: str, a: float, b: float, factor: float,
+                 direction: str) -> None:
+    """Refuse an entry whose support leaves the quantity's plausible range (:data:`RANGES`)."""
+    lo, hi = RANGES[name]
+    if dist == "uniform":
+        support, keys = (a, b), ("low", "high")
+    elif dist == "normal":
+        support, keys = (a - b, a + b), ("mean - sigma3", "mean + sigma3")
+    else:
+        support, keys = (a, a), ("value", "value")
+    if direction != "none":  # the magnitude along a random direction: both signs occur
+        m = max(abs(support[0]), abs(support[1]))
+        support = (-m, m)
+    unit = "deg" if factor != 1.0 else "SI"
+    for value, key in zip(support, keys):
+        if not lo - 1e-12 <= value <= hi + 1e-12:
+            raise ConfigError(
+                f"{table_key}.{key.split()[0]}",
+                f"{key} = {value / factor:.6g} leaves the plausible range [{lo / factor:.6g}, "
+                f"{hi / factor:.6g}] ({unit}) of {table_key}")
+
+
+def dispersions_from_text(text: str, where: str = "<text>") -> Dispersions:
+    """Parse dispersion TOML text (e.g. :meth:`Dispersions.canonical_text`)."""
+    return dispersions_from_dict(loads_table(text, where), where)
 
 
 def dispersions_from_dict(data: dict[str, Any], source: str = "") -> Dispersions:
@@ -221,7 +301,8 @@ def dispersions_from_dict(data: dict[str, Any], source: str = "") -> Dispersions
     found: dict[str, Dispersion] = {}
     for key, table in data.items():
         if key not in by_file_key:
-            raise ConfigError(key, "unknown quantity (allowed: " + ", ".join(QUANTITIES) + ")")
+            raise ConfigError(key, "unknown quantity (allowed: "
+                              + ", ".join(file_key(q) for q in QUANTITIES) + ")")
         name, factor = by_file_key[key]
         if name in found:
             raise ConfigError(key, f"{name} is given twice (in SI and in degrees)")
@@ -229,7 +310,7 @@ def dispersions_from_dict(data: dict[str, Any], source: str = "") -> Dispersions
     for name in QUANTITIES:
         if name not in found:
             raise ConfigError(file_key(name), "missing quantity")
-    return Dispersions(tuple(found[name] for name in QUANTITIES), source)
+    return Dispersions(tuple(found[name] for name in QUANTITIES), "")
 
 
 def load_dispersions(path: str | os.PathLike | None = None) -> Dispersions:

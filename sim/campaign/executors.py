@@ -5,27 +5,44 @@ handed to a callback in completion order. A chunk lost with its worker (``Broken
 Dask's ``KilledWorker``...) is split into single cases that run one at a time once the fresh
 chunks are done, so that a death is attributable; a case whose worker dies ``MAX_ATTEMPTS``
 times is recorded as failed. A case that raises is a failed outcome, never a lost one.
+
+The case ids come as an iterator and are cut into chunks as the workers need them: the to-do
+list of a campaign is never built in memory.
+
+A Dask cluster can disappear: its scheduler dies (the client can no longer reach it), or every
+worker dies (the scheduler waits for workers forever). A watchdog polls the client; when the
+scheduler is unreachable, or no worker is connected, for ``cluster_timeout_s`` (a documented,
+user-set bound, :data:`CLUSTER_TIMEOUT_S` by default) :class:`ClusterLost` is raised. The cases
+finished so far are already in the run directory, which resumes (locally or on a cluster) to the
+same digest. Losing one worker is survived: its tasks are rescheduled.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import itertools
 import multiprocessing
 import os
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 from marsbrake.tomlio import ConfigError
 
-from .outcome import CaseOutcome
+from ..outcome import CaseOutcome
 
 if TYPE_CHECKING:
-    from .campaign import CampaignConfig, CaseFunction
+    from .config import CampaignConfig
+
+CaseFunction = Callable[["CampaignConfig", int], CaseOutcome]
+CLUSTER_TIMEOUT_S = 60.0
+"""[s] default bound on how long a campaign waits for a lost scheduler or for any worker."""
+POLL_S = 0.5
+"""[s] watchdog period."""
 
 MAX_ATTEMPTS = 3  # a single case whose worker dies this many times is recorded as failed
 _BLAS_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
@@ -70,6 +87,10 @@ def single_thread_env() -> Iterator[None]:
                 os.environ[var] = value
 
 
+class ClusterLost(RuntimeError):
+    """The Dask scheduler or every worker was lost for longer than the cluster timeout."""
+
+
 class LocalBackend:
     """A spawn process pool, rebuilt when a worker dies."""
 
@@ -86,6 +107,9 @@ class LocalBackend:
         self.executor.shutdown(wait=False, cancel_futures=True)
         self.executor = self._new()
 
+    def check(self) -> None:
+        """Do nothing: a local pool cannot be lost (a broken one is rebuilt)."""
+
     def close(self) -> None:
         """Shut the pool down."""
         self.executor.shutdown(wait=True, cancel_futures=True)
@@ -94,24 +118,66 @@ class LocalBackend:
 class DaskBackend:
     """An existing Dask cluster through its concurrent.futures executor."""
 
-    def __init__(self, address: str):
+    def __init__(self, address: str, cluster_timeout_s: float = CLUSTER_TIMEOUT_S):
         import distributed  # a runtime dependency, imported only when a scheduler is given
 
+        self.address, self.timeout_s = address, float(cluster_timeout_s)
         try:
-            self.client = distributed.Client(address, timeout="10s")
-        except OSError as exc:
-            raise ConfigError("scheduler", f"cannot connect to {address} ({exc})") from None
+            self.client = distributed.Client(address, timeout=f"{min(self.timeout_s, 10.0)}s")
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise ConfigError("scheduler", f"cannot connect to {address} "
+                              f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
         # pure=False: a resubmitted chunk must be a new task, not the failed one's key
         self.executor = self.client.get_executor(pure=False)
         self.capacity = max(1, sum(self.client.nthreads().values()))
+        self._unhealthy_since: float | None = None
 
     def rebuild(self) -> None:
         """Do nothing: the scheduler reschedules the tasks of dead workers itself."""
 
+    def _healthy(self) -> str:
+        """Return ``""`` when the scheduler answers and has a worker, else what is wrong."""
+        if self.client.status != "running":
+            return f"the scheduler {self.address} is unreachable (client {self.client.status})"
+        try:
+            n = len(self.client.run_on_scheduler(_n_workers, _timeout=POLL_S * 4))
+        except TypeError:  # an older distributed without _timeout
+            n = len(self.client.scheduler_info().get("workers", {}))
+        except Exception as exc:  # noqa: BLE001 - any failure to ask is a lost scheduler
+            return f"the scheduler {self.address} does not answer ({type(exc).__name__})"
+        return "" if n else f"no worker is connected to {self.address}"
+
+    def unhealthy(self) -> bool:
+        """Return True when the scheduler is unreachable or has no worker right now."""
+        return bool(self._healthy())
+
+    def check(self) -> None:
+        """Raise :class:`ClusterLost` once the cluster was unhealthy for the timeout."""
+        problem = self._healthy()
+        now = time.monotonic()
+        if not problem:
+            self._unhealthy_since = None
+            return
+        if self._unhealthy_since is None:
+            self._unhealthy_since = now
+        if now - self._unhealthy_since >= self.timeout_s:
+            raise ClusterLost(f"{problem} for {self.timeout_s:g} s (--cluster-timeout)")
+
     def close(self) -> None:
-        """Drop the executor and disconnect (the cluster keeps running)."""
-        self.executor.shutdown(wait=False)
-        self.client.close()
+        """Drop the executor and disconnect (the cluster keeps running), without waiting."""
+        try:
+            self.executor.shutdown(wait=False)
+        except Exception:  # noqa: BLE001 - a lost cluster: nothing left to shut down
+            pass
+        try:
+            self.client.close(timeout=2)
+        except Exception:  # noqa: BLE001
+            pass
+
+
+def _n_workers(dask_scheduler=None) -> list[str]:
+    """Run on the scheduler: the addresses of its connected workers."""
+    return list(dask_scheduler.workers)
 
 
 def default_workers() -> int:
@@ -122,12 +188,37 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def _chunks(ids: Iterable[int], size: int) -> Iterator[tuple[int, ...]]:
+    it = iter(ids)
+    while chunk := tuple(itertools.islice(it, size)):
+        yield chunk
+
+
 def run_chunks(backend: LocalBackend | DaskBackend, case_fn: CaseFunction,
-                config: CampaignConfig, todo: list[int],
-                on_done: Callable[[list[CaseOutcome]], None]) -> int:
-    """Run every case id of ``todo``; return the number of chunks lost to dead workers."""
-    size = config.chunk_size
-    fresh = deque(tuple(todo[i:i + size]) for i in range(0, len(todo), size))
+               config: CampaignConfig, todo: Iterable[int],
+               on_done: Callable[[list[CaseOutcome]], None]) -> int:
+    """Run every case id of ``todo``; return the number of chunks lost to dead workers.
+
+    Raises
+    ------
+    ClusterLost
+        A Dask cluster lost its scheduler or every worker for longer than its timeout.
+    """
+    source = _chunks(todo, config.chunk_size)
+    fresh: deque[tuple[int, ...]] = deque()
+    exhausted = False
+
+    def more() -> bool:
+        """Pull one chunk from the source into ``fresh``; False when none is left."""
+        nonlocal exhausted
+        if not fresh and not exhausted:
+            nxt = next(source, None)
+            if nxt is None:
+                exhausted = True
+            else:
+                fresh.append(nxt)
+        return bool(fresh)
+
     suspects: deque[tuple[int, ...]] = deque()  # single cases of lost chunks, run alone
     attempts: dict[tuple[int, ...], int] = {}
     in_flight: dict[cf.Future, tuple[int, ...]] = {}
@@ -145,22 +236,36 @@ def run_chunks(backend: LocalBackend | DaskBackend, case_fn: CaseFunction,
             else:
                 suspects.append(key)
 
-    while fresh or suspects or in_flight:
-        # fresh chunks fill the workers; a suspect runs only alone, so a death is attributable
-        while fresh and len(in_flight) < 2 * backend.capacity:
-            chunk = fresh.popleft()
-            try:
-                in_flight[backend.executor.submit(run_chunk, case_fn, config, chunk)] = chunk
-            except BrokenProcessPool:
-                fresh.appendleft(chunk)
-                break
-        if not fresh and not in_flight and suspects:
-            chunk = suspects.popleft()
+    def submit(chunk: tuple[int, ...]) -> bool:
+        """Submit a chunk; False (the chunk put back) when the executor refused it."""
+        try:
             in_flight[backend.executor.submit(run_chunk, case_fn, config, chunk)] = chunk
+            return True
+        except BrokenProcessPool:
+            fresh.appendleft(chunk)
+            return False
+        except Exception:  # noqa: BLE001 - a Dask client that lost its scheduler
+            fresh.appendleft(chunk)
+            backend.check()
+            time.sleep(POLL_S)
+            return False
+
+    while more() or suspects or in_flight:
+        # fresh chunks fill the workers; a suspect runs only alone, so a death is attributable
+        while more() and len(in_flight) < 2 * backend.capacity:
+            if not submit(fresh.popleft()):
+                break
+        if not more() and not in_flight and suspects:
+            chunk = suspects.popleft()
+            if not submit(chunk):
+                suspects.appendleft(fresh.popleft())
         if not in_flight:  # the pool broke before anything was in flight
             backend.rebuild()
             continue
-        done, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+        done, _ = cf.wait(in_flight, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+        if not done:
+            backend.check()  # a lost cluster ends the campaign within its timeout
+            continue
         broken = None
         for fut in done:
             chunk = in_flight.pop(fut)
@@ -170,7 +275,11 @@ def run_chunks(backend: LocalBackend | DaskBackend, case_fn: CaseFunction,
                 broken = exc
                 lost(chunk, exc)
             except Exception as exc:  # a dead Dask worker (KilledWorker), a lost connection...
-                lost(chunk, exc)
+                if isinstance(backend, DaskBackend) and backend.unhealthy():
+                    fresh.appendleft(chunk)  # the cluster's fault, not the case's: no attempt
+                    backend.check()
+                else:
+                    lost(chunk, exc)
         if broken is not None:
             # every chunk in the broken pool is lost with it
             for chunk in in_flight.values():

@@ -10,7 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .outcome import CaseOutcome, TouchdownLimits
+from ..outcome import CaseOutcome, TouchdownLimits
 
 _HISTOGRAMS = (
     ("vertical_speed_m_s", "vertical speed [m/s]", "vertical_speed_max_m_s"),

@@ -1,154 +1,47 @@
-"""Monte Carlo campaigns: config, per-case seeds, and a runner over processes or a Dask cluster.
+"""Run (or resume) a Monte Carlo campaign over local processes or a Dask cluster.
 
-Reproducibility: one ``SeedSequence(seed)`` per campaign; case ``i`` uses its child
-``SeedSequence(seed, spawn_key=(i,))`` (what ``SeedSequence(seed).spawn(n)[i]`` gives), so a
-case's result depends on neither the chunking, the number of workers, nor the back end.
+The case function is an object passed in (``fn(config, case_id) -> CaseOutcome``, picklable:
+a module-level function or a ``functools.partial`` of one); nothing is resolved from a string,
+so this module imports no case function and there is no import cycle.
 
-Execution: chunks of case ids go to a ``concurrent.futures`` executor, either a local
-``ProcessPoolExecutor`` (spawn, BLAS threads 1) or ``distributed.Client(addr).get_executor()``;
-the loop is the same. A chunk whose worker dies is run again, split into single cases run one
-at a time, so that a case that kills its worker every time is found and recorded as failed.
-A case that raises is recorded as failed with cause ``"exception: ..."``. Nothing is dropped.
+Execution (:mod:`.executors`): chunks of case ids go to a ``concurrent.futures`` executor,
+either a local ``ProcessPoolExecutor`` (spawn, BLAS threads 1) or a Dask client's executor. The
+to-do list is streamed. A chunk whose worker dies is run again, split into single cases run one
+at a time, so that a case that kills its worker every time is found and recorded as failed. A
+case that raises is recorded as failed with cause ``"exception: ..."``. Nothing is dropped.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import importlib
 import os
 import pickle
 import sys
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import dataclass, field
-from functools import lru_cache
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from tqdm import tqdm
 
-from marsbrake.tomlio import ConfigError, from_dict
+from marsbrake.tomlio import ConfigError
 
-from .campaign_exec import (
+from ..outcome import CaseOutcome
+from .config import CampaignConfig
+from .executors import (
+    CLUSTER_TIMEOUT_S,
     DaskBackend,
     LocalBackend,
     default_workers,
-    run_chunk,
     run_chunks,
     single_thread_env,
 )
-from .campaign_store import FORMAT, RunStore, read_cases, read_summary, versions
-from .dispersions import Dispersions, load_dispersions
-from .faults import parse_faults
-from .outcome import CaseOutcome, TouchdownLimits
 from .statistics import CampaignStatistics, summarize
+from .store import FORMAT, RunStore, read_cases, read_summary, versions
 
-CaseFunction = Callable[["CampaignConfig", int], CaseOutcome]
-DEFAULT_CASE_FUNCTION = "marsbrake.sim.case:fly_case"
-SELFTEST_CASE_FUNCTION = "marsbrake.sim.campaign_selftest:selftest_case"
+CaseFunction = Callable[[CampaignConfig, int], CaseOutcome]
 
-
-@dataclass(frozen=True)
-class CampaignConfig:
-    """Everything that decides a campaign's results (paths absolute or as given)."""
-
-    n: int
-    seed: int
-    faults: tuple[str, ...] = ()
-    gains_path: str | None = None
-    dispersions_path: str | None = None
-    vehicle_path: str | None = None
-    case_function: str = DEFAULT_CASE_FUNCTION
-    chunk_size: int = 16
-    limits: TouchdownLimits = field(default_factory=TouchdownLimits)
-
-    def __post_init__(self) -> None:
-        if self.n <= 0:
-            raise ConfigError("n", f"must be > 0, got {self.n}")
-        if self.seed < 0:
-            raise ConfigError("seed", f"must be >= 0, got {self.seed}")
-        if self.chunk_size <= 0:
-            raise ConfigError("chunk_size", f"must be > 0, got {self.chunk_size}")
-        object.__setattr__(self, "faults", parse_faults(",".join(self.faults)))
-
-    def dispersions(self) -> Dispersions:
-        """Return the campaign's dispersions (loaded once per process)."""
-        return _cached_dispersions(self.dispersions_path)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (``from_dict`` inverts it)."""
-        data = dataclasses.asdict(self)
-        data["faults"] = list(self.faults)
-        return data
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> CampaignConfig:
-        """Rebuild a config stored by :meth:`to_dict`."""
-        data = dict(data)
-        data["faults"] = tuple(data.get("faults", ()))
-        data["limits"] = from_dict(TouchdownLimits, data.get("limits", {}), prefix="limits.")
-        return cls(**data)
-
-
-@lru_cache(maxsize=8)
-def _cached_dispersions(path: str | None) -> Dispersions:
-    return load_dispersions(path)
-
-
-def _file_sha256(path: str | None) -> str | None:
-    if path is None:
-        return None
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except FileNotFoundError:
-        raise ConfigError(str(path), "file not found") from None
-
-
-def config_hash(config: CampaignConfig) -> str:
-    """SHA-256 of what decides the results: the config (not the chunk size) and file contents.
-
-    Raises
-    ------
-    ConfigError
-        When the dispersion file is invalid or a file is missing.
-    """
-    data = config.to_dict()
-    data.pop("chunk_size")
-    data["dispersions_sha256"] = load_dispersions(config.dispersions_path).config_hash
-    data["gains_sha256"] = _file_sha256(config.gains_path)
-    data["vehicle_sha256"] = _file_sha256(config.vehicle_path)
-    text = repr(sorted(data.items()))
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def case_seed(seed: int, case_id: int) -> np.random.SeedSequence:
-    """Seed sequence of one case: the ``case_id``-th child of ``SeedSequence(seed)``."""
-    return np.random.SeedSequence(seed, spawn_key=(case_id,))
-
-
-@dataclass(frozen=True)
-class CaseGenerators:
-    """Independent generators of one case, so that enabling faults changes no dispersion."""
-
-    dispersions: np.random.Generator
-    faults: np.random.Generator
-    noise: np.random.Generator
-
-
-def case_generators(seed: int, case_id: int) -> CaseGenerators:
-    """Return the dispersion, fault and sensor-noise generators of a case."""
-    d, f, n = case_seed(seed, case_id).spawn(3)
-    return CaseGenerators(np.random.default_rng(d), np.random.default_rng(f),
-                          np.random.default_rng(n))
-
-
-def resolve_case_function(spec: str) -> CaseFunction:
-    """Import ``"module:function"``; an ImportError or AttributeError propagates."""
-    module, _, name = spec.partition(":")
-    return getattr(importlib.import_module(module), name)
 
 @dataclass(frozen=True)
 class CampaignResult:
@@ -163,6 +56,8 @@ class CampaignResult:
     n_resumed: int
     n_worker_failures: int
     run_dir: Path | None = None
+    n_dropped: int = 0
+    """Rows of ``cases.csv`` that did not prove they belong (re-run, not kept)."""
 
     def to_json(self) -> dict[str, Any]:
         """Return the JSON report (statistics, timing, seed, config hash, versions)."""
@@ -171,34 +66,36 @@ class CampaignResult:
                     cases_per_s=self.statistics.n_cases / self.wall_time_s
                     if self.wall_time_s > 0 else None,
                     n_run=self.n_run, n_resumed=self.n_resumed,
-                    n_worker_failures=self.n_worker_failures, seed=self.config.seed,
-                    config_hash=self.config_hash, config=self.config.to_dict(),
+                    n_worker_failures=self.n_worker_failures, n_dropped=self.n_dropped,
+                    seed=self.config.seed, config_hash=self.config_hash,
+                    config=self.config.to_dict(),
                     versions=versions(), run_dir=str(self.run_dir) if self.run_dir else None)
         return data
 
-def _recorded(config: CampaignConfig, chash: str, run_dir: Path | None,
-              resume: bool) -> tuple[dict[int, CaseOutcome], float]:
-    """Check the run directory; return the recorded outcomes and wall time (resume only)."""
+def _recorded(config: CampaignConfig, run_dir: Path | None,
+              resume: bool) -> tuple[dict[int, CaseOutcome], float, int]:
+    """Check the run directory; return the recorded outcomes, wall time and dropped rows."""
     if resume and run_dir is None:
         raise ConfigError("resume", "needs a run directory")
     if run_dir is None:
-        return {}, 0.0
+        return {}, 0.0, 0
     if not resume:
         if (run_dir / "summary.json").exists():
             raise ConfigError(str(run_dir), "already holds a campaign; resume it or choose "
                               "another directory")
-        return {}, 0.0
+        return {}, 0.0, 0
     summary = read_summary(run_dir)
-    if summary["config_hash"] != chash:
-        raise ConfigError(str(run_dir), "config or its files changed since the run started "
-                          "(config hash differs); cannot resume")
-    done = {c: o for c, o in read_cases(run_dir, repair=True).items() if c < config.n}
-    return done, float(summary.get("wall_time_s", 0.0))
+    if summary.get("config_hash") != config.hash:
+        raise ConfigError(str(run_dir), "holds another campaign (its config hash differs: other "
+                          "gains, vehicle, sensors, dispersions, n, seed or faults); cannot resume")
+    rec = read_cases(run_dir, config.hash, config.n, repair=True)
+    return rec.outcomes, float(summary.get("wall_time_s", 0.0)), rec.n_dropped
 
 
 def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | None = None,
                  scheduler: str | None = None, run_dir: str | os.PathLike | None = None,
-                 resume: bool = False, progress: bool = True) -> CampaignResult:
+                 resume: bool = False, progress: bool = True,
+                 cluster_timeout_s: float = CLUSTER_TIMEOUT_S) -> CampaignResult:
     """Run (or finish) a campaign.
 
     Parameters
@@ -208,17 +105,21 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
     case_fn
         Picklable ``case_fn(config, case_id) -> CaseOutcome`` (a module-level function or a
         ``functools.partial`` of one); it derives its randomness from
-        :func:`case_generators` ``(config.seed, case_id)``.
+        :func:`.seeds.case_generators` ``(config.seed, case_id)``.
     workers
-        Local worker processes (default: the usable cores); ignored with ``scheduler``.
+        Local worker processes (default: the usable cores); capped at the cases to run and the
+        usable cores; ignored with ``scheduler``.
     scheduler
         Address ``tcp://HOST:PORT`` of a running Dask scheduler.
     run_dir
         Directory streaming ``cases.csv`` / ``summary.json``; None keeps everything in memory.
     resume
-        Keep the cases recorded in ``run_dir`` and run only the missing ones.
+        Keep the cases recorded in ``run_dir`` (those that prove they belong) and run the rest.
     progress
         Show a tqdm bar on stderr (only when it is a terminal).
+    cluster_timeout_s
+        [s] how long a Dask campaign waits for a lost scheduler or for any worker before it
+        raises :class:`.executors.ClusterLost` (the run directory stays resumable).
 
     Returns
     -------
@@ -228,26 +129,29 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
     Raises
     ------
     ConfigError
-        Bad dispersions or faults, an unreachable scheduler, or a run directory that does not
-        match (resume of another campaign, or a new campaign over an existing one).
+        An unreachable scheduler, or a run directory that does not match (resume of another
+        campaign, or a new campaign over an existing one).
+    ClusterLost
+        The Dask cluster was lost for longer than ``cluster_timeout_s``.
     """
-    chash = config_hash(config)
+    chash = config.hash
     run_dir = Path(run_dir) if run_dir is not None else None
-    done, wall_before = _recorded(config, chash, run_dir, resume)
-    todo = [cid for cid in range(config.n) if cid not in done]
+    done, wall_before, n_dropped = _recorded(config, run_dir, resume)
+    n_todo = config.n - len(done)
+    todo = (cid for cid in range(config.n) if cid not in done)  # streamed, never a list
     n_resumed, failures, store = len(done), 0, None
     if scheduler is None:
         pickle.dumps(case_fn)  # fail here, clearly, rather than in every worker
     t0 = time.perf_counter()
     with ExitStack() as stack:
         backend = None
-        if todo:  # connect first: nothing is written for a campaign that cannot start
+        if n_todo:  # connect first: nothing is written for a campaign that cannot start
             stack.enter_context(single_thread_env())
-            backend = (DaskBackend(scheduler) if scheduler is not None
-                       else LocalBackend(min(workers or default_workers(), len(todo))))
+            backend = (DaskBackend(scheduler, cluster_timeout_s) if scheduler is not None
+                       else LocalBackend(capped_workers(workers, n_todo)))
             stack.callback(backend.close)
         if run_dir is not None:
-            store = RunStore(run_dir)
+            store = RunStore(run_dir, chash)
             store.start({"format": FORMAT, "versions": versions(), "config": config.to_dict(),
                          "config_hash": chash, "seed": config.seed, "n_cases": config.n,
                          "n_done": len(done), "complete": False, "wall_time_s": wall_before})
@@ -256,13 +160,14 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
                                        disable=not (progress and sys.stderr.isatty())))
 
         def on_done(outcomes: list[CaseOutcome]) -> None:
-            for o in outcomes:
+            new = [o for o in outcomes if o.case_id not in done]  # a rescheduled duplicate
+            for o in new:
                 done[o.case_id] = o
-            if store is not None:
-                store.append(outcomes)
+            if store is not None and new:
+                store.append(new)
                 store.write_summary(n_done=len(done),
                                     wall_time_s=wall_before + time.perf_counter() - t0)
-            bar.update(len(outcomes))
+            bar.update(len(new))
 
         if backend is not None:
             failures = run_chunks(backend, case_fn, config, todo, on_done)
@@ -273,8 +178,56 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
         store.finish(list(outcomes))
         store.write_summary(n_done=len(outcomes), complete=True, wall_time_s=wall,
                             statistics=stats.to_dict())
-    return CampaignResult(config, chash, outcomes, stats, wall, len(todo), n_resumed, failures,
-                          run_dir)
+    return CampaignResult(config, chash, outcomes, stats, wall, n_todo, n_resumed, failures,
+                          run_dir, n_dropped)
+
+
+def capped_workers(workers: int | None, n_todo: int) -> int:
+    """Return the local workers to start: as asked (default: cores), capped at cases and cores."""
+    return max(1, min(workers or default_workers(), n_todo, default_workers()))
+
+
+def stored_result(run_dir: str | os.PathLike, config: CampaignConfig) -> CampaignResult | None:
+    """Return the result of a complete stored run of ``config`` (same config hash), else None."""
+    try:
+        summary = read_summary(run_dir)
+    except ConfigError:
+        return None
+    if not summary.get("complete") or summary.get("config_hash") != config.hash:
+        return None
+    rec = read_cases(run_dir, config.hash, config.n)
+    if len(rec.outcomes) != config.n:
+        return None
+    outcomes = tuple(rec.outcomes[c] for c in range(config.n))
+    return CampaignResult(config, config.hash, outcomes, summarize(outcomes),
+                          float(summary.get("wall_time_s", 0.0)), 0, config.n, 0,
+                          Path(run_dir), 0)
+
+
+def find_complete_run(base: str | os.PathLike, config: CampaignConfig) -> CampaignResult | None:
+    """Return the result of a complete run of ``config`` in ``base`` or a sibling ``base-*``."""
+    base = Path(base)
+    candidates = [base] + sorted(base.parent.glob(base.name + "-*")) if base.parent.is_dir() \
+        else [base]
+    for cand in candidates:
+        if (cand / "summary.json").is_file():
+            res = stored_result(cand, config)
+            if res is not None:
+                return res
+    return None
+
+
+def new_run_dir(base: str | os.PathLike) -> Path:
+    """Return a run directory that does not exist yet: ``base``, else ``base-<UTC time>[-k]``."""
+    base = Path(base)
+    if not base.exists():
+        return base
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    cand, k = base.with_name(f"{base.name}-{stamp}"), 1
+    while cand.exists():
+        k += 1
+        cand = base.with_name(f"{base.name}-{stamp}-{k}")
+    return cand
 
 
 @dataclass(frozen=True)
@@ -285,14 +238,13 @@ class CaseReplay:
     case_id: int
     recorded: CaseOutcome | None
 
-    def fly(self, case_fn: CaseFunction | None = None) -> CaseOutcome:
-        """Fly the case again (with the campaign's own case function by default)."""
-        fn = case_fn or resolve_case_function(self.config.case_function)
-        return fn(self.config, self.case_id)
+    def fly(self, case_fn: CaseFunction) -> CaseOutcome:
+        """Fly the case again with ``case_fn`` (the campaign's, for its ``case_model``)."""
+        return case_fn(self.config, self.case_id)
 
 
 def load_config(run_dir: str | os.PathLike) -> CampaignConfig:
-    """Return the config stored in a run directory."""
+    """Return the config stored in a run directory (its canonical texts, validated again)."""
     return CampaignConfig.from_dict(read_summary(run_dir)["config"])
 
 
@@ -307,12 +259,11 @@ def load_case(run_dir: str | os.PathLike, case_id: int) -> CaseReplay:
     config = load_config(run_dir)
     if not 0 <= case_id < config.n:
         raise ConfigError("case_id", f"must be within [0, {config.n - 1}], got {case_id}")
-    recorded = read_cases(run_dir).get(case_id)
+    recorded = read_cases(run_dir, config.hash, config.n).outcomes.get(case_id)
     return CaseReplay(config, case_id, recorded)
 
 
 __all__ = [
-    "CampaignConfig", "CampaignResult", "CaseGenerators", "CaseReplay", "case_generators",
-    "case_seed", "config_hash", "load_case", "load_config", "resolve_case_function",
-    "run_campaign", "run_chunk",
+    "CampaignResult", "CaseReplay", "capped_workers", "find_complete_run", "load_case",
+    "load_config", "new_run_dir", "run_campaign", "stored_result",
 ]

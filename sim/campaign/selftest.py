@@ -1,6 +1,6 @@
 """A small, honest case function for the campaign machinery: ``marsbrake montecarlo --selftest``.
 
-It is not the paper's loop (that is ``sim.closed_loop.fly_case``): a planar point mass
+It is not the paper's loop (that is :func:`.case.fly_case`): a planar point mass
 (height, horizontal distance) flies from engine start to touchdown under a square-root
 braking profile ``v_ref(h) = -sqrt(2 A (h - h_f) + v_f^2)`` and a proportional horizontal-speed
 law, through a complementary navigation filter fed by a noisy DVDM and an IMU with bias and scale
@@ -15,12 +15,11 @@ coasts on the IMU. A stuck LTE has no effect on this planar model; the others do
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
-from marsbrake.dynamics import load_vehicle
-from marsbrake.sim.campaign import CampaignConfig, case_generators
-from marsbrake.sim.faults import FaultDraw, draw_faults
-from marsbrake.sim.outcome import CaseOutcome, make_outcome
+from ..outcome import CaseOutcome, make_outcome
+from .config import CampaignConfig
+from .faults import FaultDraw, draw_faults
+from .seeds import case_generators
 
 DT_S = 0.02
 T_MAX_S = 120.0
@@ -33,20 +32,15 @@ TILT_LAG_S = 0.3         # attitude response to a tilt command, times the drive-
 RANGE_SIGMA_M, VEL_SIGMA_M_S = 0.5, 0.1
 
 
-@lru_cache(maxsize=4)
-def _vehicle(path: str | None):
-    return load_vehicle(path)
-
-
 def _active(windows: tuple, t: float) -> bool:
     return any(w[1] <= t < w[2] for w in windows)
 
 
 def selftest_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
     """Fly one case of ``config`` with the planar self-test model (see the module docstring)."""
-    vehicle = _vehicle(config.vehicle_path)
+    vehicle = config.vehicle
     gens = case_generators(config.seed, case_id)
-    d = config.dispersions().sample(gens.dispersions)
+    d = config.dispersions.sample(gens.dispersions)
     f = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
     noise = gens.noise.standard_normal((int(T_MAX_S / DT_S) + 1, 4))
     g = vehicle.mars.gravity_m_s2

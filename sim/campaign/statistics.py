@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .outcome import CSV_FIELDS, TOUCHDOWN_QUANTITIES, CaseOutcome
+from ..outcome import CSV_FIELDS, TOUCHDOWN_QUANTITIES, CaseOutcome
 
 PERCENTILES = (50.0, 99.0, 99.73)
 # for each touchdown quantity, whether a larger value is worse

@@ -8,17 +8,22 @@
 * ``summary.json``: versions, the config and its hash, seed, n, done count, cumulative wall
   time, and the statistics when complete; rewritten atomically after each chunk.
 
-A kill can leave half a last line; :func:`read_cases` drops it (that case is run again).
+Every row of ``cases.csv`` ends with ``row_check``: the first 16 hex digits of
+``sha256(config_hash + "," + the row's other fields joined by ",")``. It proves that the row
+belongs to this campaign and is whole. On resume, a row whose check value does not match (a row
+of another campaign, a row cut inside a field, an edited row), whose case id is outside
+``[0, n)`` or repeated is dropped and its case run again; it is never kept. A kill can leave half
+a last line; it is dropped the same way.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
 import platform
-from collections.abc import Callable
 from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
@@ -29,13 +34,25 @@ import scipy
 
 from marsbrake.tomlio import ConfigError, atomic_write_text
 
-from .outcome import CSV_FIELDS, CaseOutcome
+from ..outcome import CSV_FIELDS, CaseOutcome
 
 CASES = "cases.csv"
 TIMING = "timing.csv"
 SUMMARY = "summary.json"
 TIMING_FIELDS = ("case_id", "wall_time_s")
-FORMAT = "marsbrake-montecarlo/1"
+FORMAT = "marsbrake-montecarlo/2"
+CHECK = "row_check"
+STORE_FIELDS = CSV_FIELDS + (CHECK,)
+
+
+def row_check(config_hash: str, values: list[str]) -> str:
+    """Return the check value of a ``cases.csv`` row (its fields without the check)."""
+    return hashlib.sha256((config_hash + "," + ",".join(values)).encode()).hexdigest()[:16]
+
+
+def _row(config_hash: str, outcome: CaseOutcome) -> list[str]:
+    values = list(outcome.to_row().values())
+    return values + [row_check(config_hash, values)]
 
 
 def versions() -> dict[str, str]:
@@ -50,63 +67,95 @@ def versions() -> dict[str, str]:
     return out
 
 
-def _parse_csv(text: str, fields: tuple[str, ...], convert: Callable[[dict], Any],
-               path: Path) -> tuple[list[Any], int]:
-    """Convert the complete rows of ``text``; return (values, length of the good prefix).
+@dataclass(frozen=True)
+class RecordedCases:
+    """What a run directory holds: the valid outcomes and how many rows were dropped."""
 
-    The last line is dropped when it lacks its newline or does not convert (a torn write);
-    a bad line before it is an error.
-    """
-    lines = text.split("\n")[:-1]  # what follows the last newline is half-written
-    if not lines:
-        return [], 0
-    if tuple(next(csv.reader([lines[0]]))) != fields:
-        raise ConfigError(str(path), "unexpected header: not a marsbrake campaign file")
-    out, length = [], len(lines[0]) + 1
-    for i, line in enumerate(lines[1:], start=2):
-        try:
-            values = next(csv.reader([line]))
-            if len(values) != len(fields):
-                raise ValueError(f"{len(values)} fields, need {len(fields)}")
-            out.append(convert(dict(zip(fields, values))))
-        except (ValueError, KeyError, StopIteration) as exc:
-            if i == len(lines):
-                break
-            raise ConfigError(f"{path}:{i}", f"bad row ({exc})") from None
-        length += len(line) + 1
-    return out, length
+    outcomes: dict[int, CaseOutcome]
+    n_dropped: int
 
 
-def read_cases(run_dir: str | os.PathLike, repair: bool = False) -> dict[int, CaseOutcome]:
-    """Read the recorded outcomes (with their wall times), dropping a torn last line.
+def _lines(path: Path) -> list[str]:
+    """Complete lines of a CSV file (what follows the last newline is half-written)."""
+    if not path.exists():
+        return []
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        text = path.read_bytes().decode("utf-8", errors="replace")
+    return text.split("\n")[:-1]
+
+
+def read_cases(run_dir: str | os.PathLike, config_hash: str, n: int,
+               repair: bool = False) -> RecordedCases:
+    """Read the recorded outcomes that provably belong to the campaign ``config_hash``.
 
     Parameters
     ----------
     run_dir
         The campaign directory.
+    config_hash, n
+        The campaign's identity and size: a row is kept only when its case id is within
+        ``[0, n)``, not seen before, and its ``row_check`` matches.
     repair
-        Truncate ``cases.csv`` and ``timing.csv`` to their complete rows (before appending).
+        Rewrite ``cases.csv`` and ``timing.csv`` to the kept rows (before appending).
 
     Returns
     -------
-    dict
-        case id -> outcome; a duplicated case id keeps its first row.
+    RecordedCases
+        case id -> outcome (with its wall time when ``timing.csv`` has it), and the number of
+        rows dropped (their cases are run again).
+
+    Raises
+    ------
+    ConfigError
+        When ``cases.csv`` has a header that is not a campaign's.
     """
     run_dir = Path(run_dir)
-    parsed = {}
-    for name, fields, convert in (
-            (CASES, CSV_FIELDS, CaseOutcome.from_row),
-            (TIMING, TIMING_FIELDS, lambda r: (int(r["case_id"]), float(r["wall_time_s"])))):
-        path = run_dir / name
-        text = path.read_text(encoding="utf-8") if path.exists() else ""
-        parsed[name], length = _parse_csv(text, fields, convert, path)
-        if repair and length != len(text):
-            atomic_write_text(path, text[:length])
-    wall = dict(parsed[TIMING])
+    lines = _lines(run_dir / CASES)
+    if lines and tuple(next(csv.reader([lines[0]]), [])) != STORE_FIELDS:
+        raise ConfigError(str(run_dir / CASES), "unexpected header: not a marsbrake campaign "
+                          f"file of format {FORMAT}")
     out: dict[int, CaseOutcome] = {}
-    for o in parsed[CASES]:
-        out.setdefault(o.case_id, replace(o, wall_time_s=wall.get(o.case_id, np.nan)))
-    return out
+    dropped = 0
+    for line in lines[1:]:
+        try:
+            values = next(csv.reader([line]))
+            if len(values) != len(STORE_FIELDS):
+                raise ValueError("wrong number of fields")
+            if values[-1] != row_check(config_hash, values[:-1]):
+                raise ValueError("check value does not match")
+            o = CaseOutcome.from_row(dict(zip(CSV_FIELDS, values[:-1])))
+            if not 0 <= o.case_id < n or o.case_id in out:
+                raise ValueError("case id outside the campaign or repeated")
+        except (ValueError, StopIteration, csv.Error):
+            dropped += 1
+            continue
+        out[o.case_id] = o
+    wall: dict[int, float] = {}
+    for line in _lines(run_dir / TIMING)[1:]:
+        try:
+            cid, w = line.split(",")
+            wall[int(cid)] = float(w)
+        except ValueError:
+            continue
+    out = {c: replace(o, wall_time_s=wall.get(c, np.nan)) for c, o in out.items()}
+    if repair:
+        _write_sorted(run_dir, config_hash, list(out.values()))
+    return RecordedCases(out, dropped)
+
+
+def _write_sorted(run_dir: Path, config_hash: str, outcomes: list[CaseOutcome]) -> None:
+    """Rewrite both CSVs sorted by case id, atomically."""
+    ordered = sorted(outcomes, key=lambda o: o.case_id)
+    for name, fields, rows in (
+            (CASES, STORE_FIELDS, [_row(config_hash, o) for o in ordered]),
+            (TIMING, TIMING_FIELDS, [[o.case_id, repr(o.wall_time_s)] for o in ordered])):
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(fields)
+        w.writerows(rows)
+        atomic_write_text(run_dir / name, buf.getvalue())
 
 
 @dataclass
@@ -114,11 +163,12 @@ class RunStore:
     """Writer of one run directory (the campaign's parent process is its only writer)."""
 
     run_dir: Path
+    config_hash: str
 
     def start(self, header: dict[str, Any]) -> None:
         """Create the directory and the CSV headers if missing; write the first summary."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        for name, fields in ((CASES, CSV_FIELDS), (TIMING, TIMING_FIELDS)):
+        for name, fields in ((CASES, STORE_FIELDS), (TIMING, TIMING_FIELDS)):
             path = self.run_dir / name
             if not path.exists() or path.stat().st_size == 0:
                 atomic_write_text(path, ",".join(fields) + "\n")
@@ -127,7 +177,7 @@ class RunStore:
 
     def append(self, outcomes: list[CaseOutcome]) -> None:
         """Append one finished chunk to the CSVs, flushed and fsynced."""
-        for name, rows in ((CASES, [list(o.to_row().values()) for o in outcomes]),
+        for name, rows in ((CASES, [_row(self.config_hash, o) for o in outcomes]),
                            (TIMING, [[o.case_id, repr(o.wall_time_s)] for o in outcomes])):
             buf = io.StringIO()
             csv.writer(buf, lineterminator="\n").writerows(rows)
@@ -143,16 +193,7 @@ class RunStore:
 
     def finish(self, outcomes: list[CaseOutcome]) -> None:
         """Rewrite both CSVs sorted by case id, atomically."""
-        ordered = sorted(outcomes, key=lambda o: o.case_id)
-        for name, fields, rows in (
-                (CASES, CSV_FIELDS, [list(o.to_row().values()) for o in ordered]),
-                (TIMING, TIMING_FIELDS,
-                 [[o.case_id, repr(o.wall_time_s)] for o in ordered])):
-            buf = io.StringIO()
-            w = csv.writer(buf, lineterminator="\n")
-            w.writerow(fields)
-            w.writerows(rows)
-            atomic_write_text(self.run_dir / name, buf.getvalue())
+        _write_sorted(self.run_dir, self.config_hash, outcomes)
 
 
 def read_summary(run_dir: str | os.PathLike) -> dict[str, Any]:
@@ -168,8 +209,12 @@ def read_summary(run_dir: str | os.PathLike) -> dict[str, Any]:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(str(path), "not found: not a campaign run directory") from None
-    except json.JSONDecodeError as exc:
+    except IsADirectoryError:
+        raise ConfigError(str(path), "is a directory: not a campaign run directory") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(str(path), f"not valid JSON ({exc})") from None
-    if data.get("format") != FORMAT:
+    except OSError as exc:
+        raise ConfigError(str(path), f"cannot be read ({exc.strerror or exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ConfigError(str(path), f"format must be {FORMAT!r}")
     return data

@@ -10,7 +10,7 @@ import os
 import time
 from pathlib import Path
 
-from marsbrake.sim.campaign_selftest import selftest_case
+from marsbrake.sim.campaign.selftest import selftest_case
 
 
 def slow_case(config, case_id, delay_s=0.05):

@@ -1,5 +1,6 @@
 """Campaign runner: seeds, back ends, streaming, resume after a kill, dead workers, the CLI."""
 
+import dataclasses
 import functools
 import json
 import os
@@ -16,15 +17,14 @@ import pytest
 from campaign_case_functions import dying_case, raising_case
 
 from marsbrake.sim.campaign import (
-    SELFTEST_CASE_FUNCTION,
     CampaignConfig,
     case_generators,
     case_seed,
     load_case,
     run_campaign,
 )
-from marsbrake.sim.campaign_selftest import selftest_case
-from marsbrake.sim.statistics import outcome_sha256
+from marsbrake.sim.campaign.selftest import selftest_case
+from marsbrake.sim.campaign.statistics import outcome_sha256
 from marsbrake.studies.cli import main
 
 HERE = Path(__file__).parent
@@ -36,7 +36,7 @@ EXPECTED = {
     "n_cases": 48,
 }
 CONFIG = CampaignConfig(n=EXPECTED["n_cases"], seed=2024, faults=("all",), chunk_size=5,
-                        case_function=SELFTEST_CASE_FUNCTION)
+                        case_model="selftest")
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +64,7 @@ def test_reference_is_not_trivial(reference):
 
 @pytest.mark.parametrize("workers,chunk", [(1, 5), (2, 7)])
 def test_digest_does_not_depend_on_workers_or_chunks(reference, workers, chunk, tmp_path):
-    config = CampaignConfig(**{**CONFIG.__dict__, "chunk_size": chunk})
+    config = dataclasses.replace(CONFIG, chunk_size=chunk)
     res = run_campaign(config, selftest_case, workers=workers, run_dir=tmp_path / "run",
                        progress=False)
     assert res.statistics.outcome_sha256 == reference[0]
@@ -106,7 +106,7 @@ def test_a_dead_worker_loses_only_its_chunk(reference, tmp_path):
 
 
 def test_a_case_that_always_kills_its_worker_is_recorded(reference):
-    config = CampaignConfig(**{**CONFIG.__dict__, "n": 12, "chunk_size": 4})
+    config = dataclasses.replace(CONFIG, n=12, chunk_size=4)
     res = run_campaign(config, functools.partial(dying_case, die_id=5), workers=2,
                        progress=False)
     assert len(res.outcomes) == 12
@@ -132,7 +132,7 @@ def _rows(path):
 
 
 def test_kill_half_way_then_resume_gives_the_same_cases_csv(tmp_path):
-    config = CampaignConfig(**{**CONFIG.__dict__, "n": 64, "chunk_size": 4})
+    config = dataclasses.replace(CONFIG, n=64, chunk_size=4)
     full = run_campaign(config, selftest_case, workers=2, run_dir=tmp_path / "full",
                         progress=False)
     killed = tmp_path / "killed"
@@ -159,7 +159,7 @@ def test_kill_half_way_then_resume_gives_the_same_cases_csv(tmp_path):
 
 
 def test_a_half_written_last_line_is_dropped_and_rerun(tmp_path):
-    config = CampaignConfig(**{**CONFIG.__dict__, "n": 20, "chunk_size": 4})
+    config = dataclasses.replace(CONFIG, n=20, chunk_size=4)
     full = run_campaign(config, selftest_case, workers=1, run_dir=tmp_path / "full",
                         progress=False)
     torn = tmp_path / "torn"
@@ -190,7 +190,7 @@ def test_cli_end_to_end_resume_and_replay(tmp_path, capsys):
         assert set(report["percentiles"][q]) == {"50", "99", "99.73"}
     assert (tmp_path / "mc.png").stat().st_size > 10_000
     config = CampaignConfig(n=24, seed=5, faults=("chamber-weak", "touch-chatter"),
-                            case_function=SELFTEST_CASE_FUNCTION)
+                            case_model="selftest")
     ref = [selftest_case(config, i) for i in range(24)]
     assert report["outcome_sha256"] == outcome_sha256(ref)
     # the same directory again is refused; resuming a complete campaign runs nothing
@@ -204,4 +204,4 @@ def test_cli_end_to_end_resume_and_replay(tmp_path, capsys):
     worst = report["worst_cases"][0]
     replay = load_case(run_dir, worst["case_id"])
     assert replay.case_id == worst["case_id"] and replay.config.seed == 5
-    assert replay.fly().to_row() == replay.recorded.to_row()
+    assert replay.fly(selftest_case).to_row() == replay.recorded.to_row()

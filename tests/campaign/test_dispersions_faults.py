@@ -6,8 +6,8 @@ import re
 import numpy as np
 import pytest
 
-from marsbrake.sim.dispersions import DEFAULT_DISPERSIONS, QUANTITIES, dispersions_from_dict, load_dispersions
-from marsbrake.sim.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
+from marsbrake.sim.campaign.dispersions import DEFAULT_DISPERSIONS, QUANTITIES, dispersions_from_dict, load_dispersions
+from marsbrake.sim.campaign.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
 from marsbrake.studies.cli import main
 from marsbrake.tomlio import ConfigError
 

@@ -9,7 +9,7 @@ from scipy import stats
 from scipy.optimize import brentq
 
 from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
-from marsbrake.sim.statistics import (
+from marsbrake.sim.campaign.statistics import (
     clopper_pearson_lower,
     failures_by_cause,
     outcome_sha256,

@@ -8,8 +8,8 @@ import pytest
 from marsbrake.dynamics import layout
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
-from marsbrake.sim.case import fly_case, plant_parameters, start_height_m
-from marsbrake.sim.faults import FaultDraw
+from marsbrake.sim.campaign.case import fly_case, plant_parameters, start_height_m
+from marsbrake.sim.campaign.faults import FaultDraw
 
 # engine-start forecast of the paper gains at 30 and 65 m/s (paper sec. 3.1: separation at
 # ~600 m for the slowest descent, 1000-1500 m for the fastest):
@@ -48,7 +48,7 @@ def test_fault_draws_address_the_simulated_hardware():
     does not exist would pass every campaign unnoticed)."""
     from marsbrake.dynamics import load_vehicle
     from marsbrake.dynamics.sensors import load_sensors
-    from marsbrake.sim.faults import N_CHAMBERS, N_DVDM_BEAMS, N_LTE, draw_faults
+    from marsbrake.sim.campaign.faults import N_CHAMBERS, N_DVDM_BEAMS, N_LTE, draw_faults
 
     assert N_DVDM_BEAMS == len(load_sensors().dvdm.beam_directions_B)
     assert N_LTE == len(load_vehicle().lte.positions_B_m)

@@ -1,0 +1,148 @@
+"""A campaign's configuration and its identity by content.
+
+:class:`CampaignConfig` holds the *objects* a campaign flies -- the gain set, the vehicle, the
+sensor models and the dispersions -- never their paths. Its identity, :func:`config_hash`, is the
+SHA-256 of their canonical text (:func:`marsbrake.tomlio.canonical`: TOML, field names, SI,
+exact floats) together with n, seed, faults, case model and limits. The same content read from
+two paths is the same campaign; a file rewritten in place is another one (docs/design.md, "One
+gain set, identity by content"). The run directory stores that text (``summary.json``), so a
+resume or a replay flies exactly what the campaign flew, whatever happened to the files since.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+from marsbrake.dynamics import VehicleParams, load_vehicle
+from marsbrake.dynamics.sensors import SensorParams, load_sensors
+from marsbrake.gnc.gains import GainSet, load_gains
+
+from marsbrake import tomlio
+from marsbrake.tomlio import ConfigError
+
+from ..outcome import TouchdownLimits
+from .dispersions import Dispersions, dispersions_from_text, load_dispersions
+from .faults import parse_faults
+
+N_MAX = 1_000_000
+"""Largest campaign: its outcomes are held in memory (about 1.5 kB a case); run more cases as
+several campaigns with different seeds."""
+SEED_MAX = 2**63 - 1
+CASE_MODELS = ("closed-loop", "selftest")
+"""``closed-loop``: :func:`.case.fly_case` (the paper's loop); ``selftest``:
+:func:`.selftest.selftest_case` (the planar self-test model)."""
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """Everything that decides a campaign's results, as objects (defaults: the shipped files).
+
+    Attributes
+    ----------
+    n, seed
+        Number of cases (1 .. :data:`N_MAX`) and campaign seed (0 .. 2**63 - 1).
+    faults
+        Fault names (:func:`.faults.parse_faults` order).
+    gains, vehicle, sensors, dispersions
+        What the cases fly.
+    case_model
+        One of :data:`CASE_MODELS`: a label of the case function, part of the identity (the
+        function itself is passed to :func:`.run.run_campaign` as an object).
+    chunk_size
+        Cases per task; does not change the results and is not part of the identity.
+    limits
+        The touchdown limits the cases are judged against.
+    """
+
+    n: int
+    seed: int
+    faults: tuple[str, ...] = ()
+    gains: GainSet = field(default_factory=load_gains)
+    vehicle: VehicleParams = field(default_factory=load_vehicle)
+    sensors: SensorParams = field(default_factory=load_sensors)
+    dispersions: Dispersions = field(default_factory=load_dispersions)
+    case_model: str = "closed-loop"
+    chunk_size: int = 16
+    limits: TouchdownLimits = field(default_factory=TouchdownLimits)
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("n", 1, N_MAX), ("seed", 0, SEED_MAX), ("chunk_size", 1, N_MAX)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(name, f"must be an integer, got {value!r}")
+            if not lo <= value <= hi:
+                raise ConfigError(name, f"must be within [{lo}, {hi}], got {value}")
+        for name, cls in (("gains", GainSet), ("vehicle", VehicleParams),
+                          ("sensors", SensorParams), ("dispersions", Dispersions),
+                          ("limits", TouchdownLimits)):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(name, f"must be a {cls.__name__} object, got "
+                                  f"{type(getattr(self, name)).__name__}")
+        if self.case_model not in CASE_MODELS:
+            raise ConfigError("case_model", f"must be one of {', '.join(CASE_MODELS)}, got "
+                              f"{self.case_model!r}")
+        object.__setattr__(self, "faults", parse_faults(",".join(self.faults)))
+
+    @cached_property
+    def texts(self) -> dict[str, str]:
+        """Canonical text of the gains, vehicle, sensors and dispersions (what is hashed)."""
+        return {"gains": tomlio.canonical(self.gains), "vehicle": tomlio.canonical(self.vehicle),
+                "sensors": tomlio.canonical(self.sensors),
+                "dispersions": self.dispersions.canonical_text()}
+
+    @cached_property
+    def hash(self) -> str:
+        """SHA-256 of the identity (see :func:`config_hash`)."""
+        identity = {"n": self.n, "seed": self.seed, "faults": list(self.faults),
+                    "case_model": self.case_model, "limits": dataclasses.asdict(self.limits),
+                    **{f"{k}_toml": v for k, v in self.texts.items()}}
+        return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict with the canonical texts (:meth:`from_dict` inverts it exactly)."""
+        return {"n": self.n, "seed": self.seed, "faults": list(self.faults),
+                "case_model": self.case_model, "chunk_size": self.chunk_size,
+                "limits": dataclasses.asdict(self.limits),
+                **{f"{k}_toml": v for k, v in self.texts.items()}}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> CampaignConfig:
+        """Rebuild a config stored by :meth:`to_dict` (validating every text again).
+
+        Raises
+        ------
+        ConfigError
+            A missing entry or a text that no longer validates.
+        """
+        try:
+            return cls(
+                n=data["n"], seed=data["seed"], faults=tuple(data.get("faults", ())),
+                gains=tomlio.from_canonical(GainSet, data["gains_toml"], "config.gains_toml"),
+                vehicle=tomlio.from_canonical(VehicleParams, data["vehicle_toml"],
+                                              "config.vehicle_toml"),
+                sensors=tomlio.from_canonical(SensorParams, data["sensors_toml"],
+                                              "config.sensors_toml"),
+                dispersions=dispersions_from_text(data["dispersions_toml"],
+                                                  "config.dispersions_toml"),
+                case_model=data.get("case_model", "closed-loop"),
+                chunk_size=data.get("chunk_size", 16),
+                limits=tomlio.from_dict(TouchdownLimits, data.get("limits", {}), "limits.",
+                                        si=True))
+        except KeyError as exc:
+            raise ConfigError(f"config.{exc.args[0]}", "missing in the stored campaign") from None
+        except TypeError as exc:
+            raise ConfigError("config", f"not a stored campaign config ({exc})") from None
+
+
+def config_hash(config: CampaignConfig) -> str:
+    """Return the SHA-256 of what decides the results (never a path, never the chunk size).
+
+    That is n, seed, faults, case model, limits and the canonical text of the gains, vehicle,
+    sensors and dispersions.
+    """
+    return config.hash
