@@ -131,19 +131,38 @@ class DaskBackend:
         self.executor = self.client.get_executor(pure=False)
         self.capacity = max(1, sum(self.client.nthreads().values()))
         self._unhealthy_since: float | None = None
+        self._asker = cf.ThreadPoolExecutor(1, thread_name_prefix="marsbrake-watchdog")
+        self._probe: cf.Future | None = None
+        self._last = ""
 
     def rebuild(self) -> None:
         """Do nothing: the scheduler reschedules the tasks of dead workers itself."""
 
     def _healthy(self) -> str:
-        """Return ``""`` when the scheduler answers and has a worker, else what is wrong."""
-        if self.client.status != "running":
+        """Return ``""`` when the scheduler answers and has a worker, else what is wrong.
+
+        The question is asked from a helper thread and waited for at most ``4 * POLL_S``, so
+        that a dead scheduler cannot block the watchdog itself.
+        """
+        if self.client.status not in ("running", "newly-created"):
             return f"the scheduler {self.address} is unreachable (client {self.client.status})"
+        if self._probe is None or self._probe.done():
+            if self._probe is not None:
+                self._last = self._answer(self._probe)
+            self._probe = self._asker.submit(self.client.run_on_scheduler, _n_workers)
         try:
-            n = len(self.client.run_on_scheduler(_n_workers, _timeout=POLL_S * 4))
-        except TypeError:  # an older distributed without _timeout
-            n = len(self.client.scheduler_info().get("workers", {}))
-        except Exception as exc:  # noqa: BLE001 - any failure to ask is a lost scheduler
+            self._probe.result(timeout=4 * POLL_S)
+        except cf.TimeoutError:
+            return f"the scheduler {self.address} does not answer"
+        except Exception:  # noqa: BLE001 - the answer is read below
+            pass
+        self._last = self._answer(self._probe)
+        return self._last
+
+    def _answer(self, probe: cf.Future) -> str:
+        try:
+            n = len(probe.result(timeout=0))
+        except Exception as exc:  # noqa: BLE001 - any failure to answer is a lost scheduler
             return f"the scheduler {self.address} does not answer ({type(exc).__name__})"
         return "" if n else f"no worker is connected to {self.address}"
 
@@ -173,6 +192,7 @@ class DaskBackend:
             self.client.close(timeout=2)
         except Exception:  # noqa: BLE001
             pass
+        self._asker.shutdown(wait=False, cancel_futures=True)
 
 
 def _n_workers(dask_scheduler=None) -> list[str]:
