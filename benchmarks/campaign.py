@@ -23,7 +23,8 @@ import time
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
 from marsbrake.sim.campaign.case import fly_case, reference_case
 
-_FIRST_CALL = ("import time; t0 = time.perf_counter(); from marsbrake.sim.campaign import CampaignConfig; "
+_FIRST_CALL = ("import time; t0 = time.perf_counter(); "
+               "from marsbrake.sim.campaign import CampaignConfig; "
                "from marsbrake.sim.campaign.case import fly_case; t1 = time.perf_counter(); "
                "fly_case(CampaignConfig(n=1, seed=0), 0); t2 = time.perf_counter(); "
                "print(t1 - t0, t2 - t1)")

@@ -31,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (exit 2 through :func:`main`)."""
 
     def error(self, message: str):  # noqa: D102 - argparse's hook
-        raise UsageError(f"{self.prog.split()[-1]}: {' '.join(message.split())}")
+        raise UsageError(" ".join(message.split()))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import re
 import sys
 from pathlib import Path
@@ -157,6 +158,15 @@ def _check_options(args: argparse.Namespace) -> None:
     checks.output_dir("--out", args.out)
 
 
+def quiet_dask() -> None:
+    """Silence the Dask client's own logging: the CLI reports a lost cluster in one line."""
+    import distributed  # noqa: F401 - configures its loggers on import
+
+    for name in list(logging.root.manager.loggerDict):
+        if name == "distributed" or name.startswith("distributed."):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 10)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run or resume the campaign; write the run directory, the JSON and the plot."""
     _check_options(args)
@@ -193,6 +203,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"note: --workers {args.workers} capped at {used} (the cases and the "
                       f"{default_workers()} usable cores)")
         timeout = CLUSTER_TIMEOUT_S if args.cluster_timeout is None else args.cluster_timeout
+        if args.scheduler is not None:
+            quiet_dask()
         try:
             result = run_campaign(config, case_function(config.case_model),
                                   workers=args.workers, scheduler=args.scheduler,

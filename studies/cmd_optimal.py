@@ -6,12 +6,11 @@ import argparse
 import json
 import math
 
+from marsbrake import tomlio
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.ipopt_6dof import solve_6dof
 from marsbrake.tuning.problem import DescentProblem, load_problem
-
-from marsbrake import tomlio
 
 EXIT_NO_SOLUTION = 3
 
@@ -63,8 +62,12 @@ def _nan_to_none(x: float) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     """Solve, print the summary, write JSON and plot; exit 3 when there is no solution."""
+    from marsbrake.studies.checks import output_file  # paths checked before the work
+
+    output_file("--json", args.json)
+    output_file("--plot", args.plot)
     problem = load_problem(args.scenario, args.vehicle)
-    nodes = args.nodes or (100 if args.model == "3dof" else 40)
+    nodes = args.nodes if args.nodes is not None else (100 if args.model == "3dof" else 40)
     if nodes < 2:
         raise tomlio.ConfigError("--nodes", f"must be >= 2, got {nodes}")
     conv = solve_convex(problem, max(nodes, 100) if args.model == "6dof" else nodes)

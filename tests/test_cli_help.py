@@ -1,5 +1,6 @@
 """The console script: --help lists the subcommands."""
 
+import re
 import subprocess
 import sys
 
@@ -7,8 +8,8 @@ from marsbrake.studies.cli import COMMANDS
 
 
 def test_help_lists_subcommands():
-    out = subprocess.run([sys.executable, "-m", "marsbrake.studies.cli", "--help"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run([sys.executable, "-m", "marsbrake.studies.cli", "--help"],
+                         capture_output=True, text=True, check=True).stdout
     for name in COMMANDS:
         assert name in out
 
@@ -22,3 +23,29 @@ def test_usage_error_is_one_line_under_python_m(tmp_path):
                           "--n", "2", "--out", str(run_dir)], capture_output=True, text=True)
     assert out.returncode == 2, out.stderr
     assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_help_lists_every_builtin_scenario_and_the_default():
+    from marsbrake.sim.scenario import SCENARIO_DIR
+
+    out = subprocess.run([sys.executable, "-m", "marsbrake.studies.cli", "simulate", "--help"],
+                         capture_output=True, text=True, check=True).stdout
+    flat = " ".join(re.sub(r"-\s*\n\s*", "-", out).split())  # undo argparse's wrapping
+    for p in SCENARIO_DIR.glob("*.toml"):
+        assert p.stem in flat, p.stem
+    assert "paper-worst-from-deployment" in flat and "default: paper-worst" in flat
+
+
+def test_an_argparse_error_is_one_line_too():
+    out = subprocess.run([sys.executable, "-m", "marsbrake.studies.cli", "montecarlo", "--n",
+                          "ten"], capture_output=True, text=True)
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and "--n" in out.stderr
+
+
+def test_slow_tests_exist_for_pytest_m_slow():
+    out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-m", "slow", "--collect-only",
+                          "tests/campaign/test_cluster_faults.py"], capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stdout[-500:]
+    assert "2 tests collected" in out.stdout or "2/" in out.stdout, out.stdout[-500:]

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from campaign_case_functions import dying_case, raising_case
-
 from marsbrake.sim.campaign import (
     CampaignConfig,
     case_generators,

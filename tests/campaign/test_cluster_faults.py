@@ -9,6 +9,8 @@ kill lands mid-campaign), and kills processes with SIGKILL:
 * every worker (the ``dask worker`` process group) or the scheduler: the campaign raises
   :class:`ClusterLost` within the cluster timeout (bounded wall time), the CLI exits 4 with one
   line on stderr, and the run directory resumes *locally* to the same digest.
+
+The library-level twins of the CLI tests are marked ``slow`` (``pytest -m slow``).
 """
 
 from __future__ import annotations
@@ -29,12 +31,10 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from campaign_case_functions import slow_case  # noqa: E402
-
 from marsbrake.sim.campaign import CampaignConfig, run_campaign  # noqa: E402
 from marsbrake.sim.campaign.executors import ClusterLost  # noqa: E402
 from marsbrake.sim.campaign.selftest import selftest_case  # noqa: E402
 from marsbrake.sim.campaign.statistics import outcome_sha256  # noqa: E402
-from marsbrake.studies import cmd_montecarlo  # noqa: E402
 from marsbrake.studies.cli import main  # noqa: E402
 
 HERE = Path(__file__).parent
@@ -143,29 +143,47 @@ def _lost_then_resumed(cluster, reference, tmp_path, kill):
     assert res.statistics.outcome_sha256 == reference
 
 
+@pytest.mark.slow  # the CLI test below covers it in the default run
 def test_losing_every_worker_ends_within_the_timeout_and_resumes(cluster, reference, tmp_path):
     _lost_then_resumed(cluster, reference, tmp_path,
                        lambda: os.killpg(cluster.workers.pid, signal.SIGKILL))
 
 
+@pytest.mark.slow  # the CLI test below covers it in the default run
 def test_losing_the_scheduler_ends_within_the_timeout_and_resumes(cluster, reference, tmp_path):
     _lost_then_resumed(cluster, reference, tmp_path,
                        lambda: os.killpg(cluster.scheduler.pid, signal.SIGKILL))
 
 
+CLI_DRIVER = """
+import functools, sys
+sys.path.insert(0, {here!r})
+from campaign_case_functions import slow_case
+from marsbrake.studies import cmd_montecarlo
+from marsbrake.studies.cli import main
+cmd_montecarlo.case_function = lambda model: functools.partial(slow_case, delay_s=0.15)
+sys.exit(main({argv!r}))
+"""
+
+
+@pytest.mark.parametrize("lose", ["workers", "scheduler"])
 def test_cli_exits_4_with_one_line_and_the_run_resumes(cluster, reference, tmp_path, capsys,
-                                                       monkeypatch):
-    monkeypatch.setattr(cmd_montecarlo, "case_function", lambda model: SLOW)
+                                                       lose):
+    """The console script in its own process: exit 4, one line on stderr, nothing else."""
     run_dir = tmp_path / "run"
-    _kill_when(run_dir / "cases.csv", 6, lambda: os.killpg(cluster.workers.pid, signal.SIGKILL))
+    victim = cluster.workers if lose == "workers" else cluster.scheduler
+    killed = _kill_when(run_dir / "cases.csv", 6, lambda: os.killpg(victim.pid, signal.SIGKILL))
     argv = ["montecarlo", "--selftest", "--faults", "all", "--n", str(CONFIG.n), "--seed", "77",
             "--chunk-size", "2", "--scheduler", cluster.address, "--cluster-timeout",
             str(EXPECTED["timeout_s"]), "--out", str(run_dir), "--no-progress"]
+    proc = subprocess.run([sys.executable, "-c", CLI_DRIVER.format(here=str(HERE), argv=argv)],
+                          capture_output=True, text=True, timeout=120)
+    assert time.monotonic() - killed["t_kill"] < EXPECTED["give_up_within_s"]
+    assert proc.returncode == EXPECTED["exit_interrupted"], proc.stderr
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0] and "--resume" in err[0], proc.stderr
+    assert "Traceback" not in proc.stderr
     capsys.readouterr()
-    assert main(argv) == EXPECTED["exit_interrupted"]
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "interrupted" in err[0] and "--resume" in err[0], err
-    monkeypatch.undo()
     assert main(["montecarlo", "--resume", str(run_dir), "--workers", "2", "--json",
                  str(tmp_path / "r.json"), "--no-progress"]) == 0
     assert json.loads((tmp_path / "r.json").read_text())["outcome_sha256"] == reference

@@ -5,10 +5,15 @@ import re
 
 import numpy as np
 import pytest
-
-from marsbrake.sim.campaign.dispersions import DEFAULT_DISPERSIONS, QUANTITIES, dispersions_from_dict, load_dispersions
+from marsbrake.sim.campaign.dispersions import (
+    DEFAULT_DISPERSIONS,
+    QUANTITIES,
+    dispersions_from_dict,
+    load_dispersions,
+)
 from marsbrake.sim.campaign.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
 from marsbrake.studies.cli import main
+
 from marsbrake.tomlio import ConfigError
 
 EXPECTED = {

@@ -5,10 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
-from scipy.optimize import brentq
-
-from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
 from marsbrake.sim.campaign.statistics import (
     clopper_pearson_lower,
     failures_by_cause,
@@ -17,6 +13,9 @@ from marsbrake.sim.campaign.statistics import (
     summarize,
     worst_cases,
 )
+from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
+from scipy import stats
+from scipy.optimize import brentq
 
 EXPECTED = {
     # issue 5: 852 cases without a failure give 0.9973 at 90 % (one-sided); = 0.1 ** (1 / 852)
