@@ -80,6 +80,9 @@ def _replay(run_dir: str, case_id: str):
     except ValueError:
         raise UsageError(f"--replay CASE_ID: must be an integer, got {case_id!r}") from None
     replay = load_case(run_dir, cid)
+    if replay.config.case_model != "closed-loop":
+        raise UsageError(f"--replay {run_dir}: a {replay.config.case_model} campaign; only "
+                         "closed-loop campaigns are re-flown in closed loop")
     result, faults, scenario = fly_case_result(replay.config, cid)
     if faults.names:
         print(f"faults: {faults.as_record()}")

@@ -184,7 +184,11 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
 
 def capped_workers(workers: int | None, n_todo: int) -> int:
     """Return the local workers to start: as asked (default: cores), capped at cases and cores."""
-    return max(1, min(workers or default_workers(), n_todo, default_workers()))
+    if workers is None:
+        workers = default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError("workers", f"must be an integer >= 1, got {workers!r}")
+    return max(1, min(workers, n_todo, default_workers()))
 
 
 def stored_result(run_dir: str | os.PathLike, config: CampaignConfig) -> CampaignResult | None:
