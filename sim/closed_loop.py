@@ -13,13 +13,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from marsbrake.dynamics import Plant, VehicleParams, layout, load_vehicle
-from marsbrake.dynamics.frames import (
-    dcm_from_quat,
-    quat_from_axis_angle,
-    quat_multiply,
-    tilted_attitude,
-)
+from marsbrake.dynamics.frames import dcm_from_quat, quat_from_axis_angle, quat_multiply, tilted_attitude
 from marsbrake.dynamics.sensors import Dvdm, Imu, SensorParams, TouchSensors, load_sensors
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet, load_gains

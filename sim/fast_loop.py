@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+
 from marsbrake.dynamics import Plant, VehicleParams, layout
 from marsbrake.dynamics.plant import _rhs, _rk4_inplace
 from marsbrake.dynamics.sensor_kernels import (
