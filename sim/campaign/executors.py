@@ -133,7 +133,6 @@ class DaskBackend:
         self._unhealthy_since: float | None = None
         self._asker = cf.ThreadPoolExecutor(1, thread_name_prefix="marsbrake-watchdog")
         self._probe: cf.Future | None = None
-        self._last = ""
 
     def rebuild(self) -> None:
         """Do nothing: the scheduler reschedules the tasks of dead workers itself."""
@@ -146,25 +145,15 @@ class DaskBackend:
         """
         if self.client.status not in ("running", "newly-created"):
             return f"the scheduler {self.address} is unreachable (client {self.client.status})"
-        if self._probe is None or self._probe.done():
-            if self._probe is not None:
-                self._last = self._answer(self._probe)
+        if self._probe is None or self._probe.done():  # one question at a time
             self._probe = self._asker.submit(self.client.run_on_scheduler, _n_workers)
         try:
-            self._probe.result(timeout=4 * POLL_S)
+            workers = self._probe.result(timeout=4 * POLL_S)
         except cf.TimeoutError:
             return f"the scheduler {self.address} does not answer"
-        except Exception:  # noqa: BLE001 - the answer is read below
-            pass
-        self._last = self._answer(self._probe)
-        return self._last
-
-    def _answer(self, probe: cf.Future) -> str:
-        try:
-            n = len(probe.result(timeout=0))
         except Exception as exc:  # noqa: BLE001 - any failure to answer is a lost scheduler
             return f"the scheduler {self.address} does not answer ({type(exc).__name__})"
-        return "" if n else f"no worker is connected to {self.address}"
+        return "" if workers else f"no worker is connected to {self.address}"
 
     def unhealthy(self) -> bool:
         """Return True when the scheduler is unreachable or has no worker right now."""
