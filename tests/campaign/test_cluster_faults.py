@@ -69,21 +69,35 @@ class Cluster:
             [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
              "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
             env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.workers = None
+        try:
+            self.address = self._address(sched_file)
+            self.workers = subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", self.address,
+                 "--nworkers", "2", "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"],
+                env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL)
+            with distributed.Client(self.address, timeout="20s") as client:
+                client.wait_for_workers(2, timeout=60)
+                self.worker_pids = list(client.run(os.getpid).values())
+        except BaseException:
+            self.close()
+            raise
+
+    @staticmethod
+    def _address(sched_file: Path) -> str:
         deadline = time.monotonic() + 30
-        while not sched_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(0.2)
-        self.address = json.loads(sched_file.read_text())["address"]
-        self.workers = subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_worker", self.address, "--nworkers",
-             "2", "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"],
-            env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        with distributed.Client(self.address, timeout="20s") as client:
-            client.wait_for_workers(2, timeout=60)
-            self.worker_pids = list(client.run(os.getpid).values())
+        while time.monotonic() < deadline:
+            try:
+                return json.loads(sched_file.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                time.sleep(0.1)
+        raise TimeoutError("the scheduler did not start within 30 s")
 
     def close(self) -> None:
         for proc in (self.workers, self.scheduler):
+            if proc is None:
+                continue
             try:
                 os.killpg(proc.pid, signal.SIGKILL)
             except ProcessLookupError:
