@@ -11,16 +11,15 @@ import math
 
 import numpy as np
 import pytest
-
 from marsbrake.dynamics import load_vehicle
 from marsbrake.dynamics.sensors import load_sensors
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.kernels.gains_array import FIELDS, index, pack_gains
 from marsbrake.sim.campaign import CampaignConfig
 from marsbrake.sim.campaign.case import case_inputs, fly_case, reference_case
+from marsbrake.sim.campaign.faults import FAULT_NAMES
 from marsbrake.sim.closed_loop import NonFiniteStateError, fly
 from marsbrake.sim.fast_loop import NOISE_CYCLES, fly_fast
-from marsbrake.sim.campaign.faults import FAULT_NAMES
 from marsbrake.sim.scenario import load_scenario
 
 RTOL = 1e-9  # issue 5: touchdown values, mode times, max tilt, chamber difference, fuel
