@@ -20,11 +20,11 @@ import tempfile
 import time
 
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
-from marsbrake.sim.case import fly_case, fly_case_result
+from marsbrake.sim.campaign.case import fly_case, fly_case_result
 
 _FIRST_CALL = ("import time; t0 = time.perf_counter(); "
                "from marsbrake.sim.campaign import CampaignConfig; "
-               "from marsbrake.sim.case import fly_case; t1 = time.perf_counter(); "
+               "from marsbrake.sim.campaign.case import fly_case; t1 = time.perf_counter(); "
                "fly_case(CampaignConfig(n=1, seed=0), 0); t2 = time.perf_counter(); "
                "print(t1 - t0, t2 - t1)")
 

@@ -154,7 +154,7 @@ def _rk4_batch(x, u, p, c, dt, substeps, out):
 def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
     """Advance one case ``xi`` in place by ``dt`` in ``substeps`` RK4 steps (scratch given).
 
-    The closed loop's compiled twin (``sim.fast_loop``) calls it with its own scratch arrays.
+    The closed loop's compiled twin (``sim.flight``) calls it with its own scratch arrays.
     """
     nx = xi.shape[0]
     h = dt / substeps

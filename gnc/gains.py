@@ -17,21 +17,21 @@ from importlib import resources
 from pathlib import Path
 
 from marsbrake import tomlio
-from marsbrake.tomlio import ConfigError, nonnegative, positive
+from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
 
 
 @dataclass(frozen=True)
 class VerticalGains:
     """UPR, the "height - vertical speed" channel (paper sec. 3.2.1, 3.2.3, 3.2.4)."""
 
-    gravity_m_s2: float = positive()
-    """[m/s^2] g_m, the onboard constant."""
-    a_pr_m_s2: float = positive()
-    """[m/s^2] A_pr, programmed apparent acceleration of intense braking."""
-    h_k_m: float = nonnegative()
-    """[m] height at which intense braking ends."""
-    t_max_s: float = positive()
-    """[s] duration of the first part of the withdrawal manoeuvre, from loop closure."""
+    gravity_m_s2: float = positive(range=(0.1, 30.0))
+    """[m/s^2] g_m, the onboard constant; plausible 0.1 - 30."""
+    a_pr_m_s2: float = positive(range=(0.1, 100.0))
+    """[m/s^2] A_pr, programmed apparent acceleration of intense braking; 0.1 - 100."""
+    h_k_m: float = nonnegative(range=(0.0, 1.0e4))
+    """[m] height at which intense braking ends; 0 - 10 km."""
+    t_max_s: float = positive(range=(0.0, 600.0))
+    """[s] duration of the first part of the withdrawal manoeuvre, from loop closure; <= 600."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
     open_loop_s: float = positive()
@@ -73,31 +73,32 @@ class DriveLimits:
 class SegmentGains:
     """Settings of one control segment ip = 9, 10 or 11 (UPR forms them per segment)."""
 
-    s_vr_rad_per_m_s: float = nonnegative()
-    """[rad/(m/s)] S_vr, TCD angle per m/s of descent-speed excess."""
-    s_int_rad_per_m: float = nonnegative()
-    """[rad/m] S_int, TCD angle per metre of integrated excess."""
-    del_ip_rad: float = nonnegative()
-    """[rad] Del_ip, TCD angle of the segment's nominal thrust."""
+    s_vr_rad_per_m_s: float = nonnegative(range=(0.0, 100.0))
+    """[rad/(m/s)] S_vr, TCD angle per m/s of descent-speed excess; <= 100 rad/(m/s)."""
+    s_int_rad_per_m: float = nonnegative(range=(0.0, 100.0))
+    """[rad/m] S_int, TCD angle per metre of integrated excess; <= 100 rad/m."""
+    del_ip_rad: float = nonnegative(range=(0.0, 3.0 * 3.141592653589793))
+    """[rad] Del_ip, TCD angle of the segment's nominal thrust; 0 - 540 deg."""
     # The TCC law per tilt axis (paper sec. 3.2.4, Del_PRT(2) and Del_PRT(3)): body Y_b is
     # turned by TCC2 (chambers 2 <-> 4), Z_b by TCC1 (chambers 1 <-> 3); each field pair is
     # (Y_b, Z_b), consecutive so that the law indexes them by axis.
-    sn_y: float = nonnegative()
-    """[rad/rad] Sn about Y_b, TCC2 angle per radian of attitude error."""
-    sn_z: float = nonnegative()
-    """[rad/rad] Sn about Z_b, TCC1 angle per radian of attitude error."""
-    t_y_s: float = nonnegative()
-    """[s] T about Y_b, rate-damping time of the TCC law."""
-    t_z_s: float = nonnegative()
-    """[s] T about Z_b."""
-    s_y_per_s: float = nonnegative()
-    """[1/s] S about Y_b, TCC angle per radian-second of integrated attitude error."""
-    s_z_per_s: float = nonnegative()
-    """[1/s] S about Z_b."""
-    delk24_0_rad: float = 0.0
-    """[rad] DelK24_0, constant TCC2 angle added to the law (a known thrust-axis offset)."""
-    delk13_0_rad: float = 0.0
-    """[rad] DelK13_0, constant TCC1 angle added to the law."""
+    sn_y: float = nonnegative(range=(0.0, 1.0e3))
+    """[rad/rad] Sn about Y_b, TCC2 angle per radian of attitude error; <= 1000."""
+    sn_z: float = nonnegative(range=(0.0, 1.0e3))
+    """[rad/rad] Sn about Z_b, TCC1 angle per radian of attitude error; <= 1000."""
+    t_y_s: float = nonnegative(range=(0.0, 100.0))
+    """[s] T about Y_b, rate-damping time of the TCC law; <= 100 s."""
+    t_z_s: float = nonnegative(range=(0.0, 100.0))
+    """[s] T about Z_b; <= 100 s."""
+    s_y_per_s: float = nonnegative(range=(0.0, 1.0e3))
+    """[1/s] S about Y_b, TCC angle per radian-second of integrated attitude error; <= 1000."""
+    s_z_per_s: float = nonnegative(range=(0.0, 1.0e3))
+    """[1/s] S about Z_b; <= 1000."""
+    delk24_0_rad: float = bounded(-0.8, 0.8)
+    """[rad] DelK24_0, constant TCC2 angle added to the law (a known thrust-axis offset);
+    within +-45 deg."""
+    delk13_0_rad: float = bounded(-0.8, 0.8)
+    """[rad] DelK13_0, constant TCC1 angle added to the law; within +-45 deg."""
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ from marsbrake.gnc.onboard import (
 )
 from marsbrake.gnc.telemetry import T_SIZE, Telemetry
 
-from .faults import FaultDraw
+from .campaign.faults import FaultDraw
 from .jit_cache import guard as guard_kernel_cache
 from .noise import CONTROL_CYCLE_S, SensorNoise, max_cycles, poll_period_cycles
 from .report import NonFiniteStateError, TouchdownReport, make_report
@@ -219,8 +219,8 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     p
         (24,) plant dispersion parameters (default nominal, with the scenario's CoM offset).
     faults
-        Injected faults (:class:`sim.faults.FaultDraw`; an LTE stuck closed or a weak chamber
-        must also be in ``p``, see :func:`sim.case.plant_parameters`).
+        Injected faults (:class:`sim.campaign.faults.FaultDraw`; an LTE stuck closed or a weak chamber
+        must also be in ``p``, see :func:`sim.campaign.case.plant_parameters`).
     rng
         Random generator of the sensor noise (default: seeded 0, reproducible); its draws are
         made up front (:class:`sim.noise.SensorNoise`).

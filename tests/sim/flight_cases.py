@@ -32,7 +32,7 @@ from marsbrake.gnc.navigation import (
     propagate,
 )
 from marsbrake.gnc.quaternion import tilt_program
-from marsbrake.sim.faults import FaultDraw
+from marsbrake.sim.campaign.faults import FaultDraw
 from marsbrake.sim.flight import fly, fly_packed, pack_case
 from marsbrake.sim.scenario import load_scenario
 
