@@ -1,7 +1,8 @@
 """Index layout of the 6-DoF state ``x``, input ``u`` and dispersion parameter ``p`` vectors.
 
 One place for the numbers, so that the symbolic model, its numeric twin, the simulator and the
-optimiser agree. All entries SI (angles in rad).
+optimiser agree. All entries SI (angles in rad). Entries are only ever appended: the first 18
+states, 12 inputs and 24 parameters keep their indices.
 """
 
 from __future__ import annotations
@@ -18,11 +19,15 @@ TCD = 14                 # [rad] TCD shaft angle Del(1)
 TCC1 = 15                # [rad] TCC1 shaft angle (chambers 1 <-> 3)
 TCC2 = 16                # [rad] TCC2 shaft angle (chambers 2 <-> 4)
 THRUST = 17              # [N] total braking-engine thrust (thrust-lag state)
-NX = 18
+R_CANOPY_L = slice(18, 21)  # [m] parachute canopy position in L (a point mass)
+V_CANOPY_L = slice(21, 24)  # [m/s] parachute canopy velocity in L
+NX = 24
 STATE_NAMES = (
     "x_L_m", "y_L_m", "z_L_m", "vx_L_m_s", "vy_L_m_s", "vz_L_m_s",
     "q0_LB", "q1_LB", "q2_LB", "q3_LB", "wx_B_rad_s", "wy_B_rad_s", "wz_B_rad_s",
     "mass_kg", "tcd_rad", "tcc1_rad", "tcc2_rad", "thrust_N",
+    "x_canopy_L_m", "y_canopy_L_m", "z_canopy_L_m",
+    "vx_canopy_L_m_s", "vy_canopy_L_m_s", "vz_canopy_L_m_s",
 )
 
 # input u (12)
@@ -31,7 +36,8 @@ TCC1_CMD = 1             # [rad] TCC1 drive command
 TCC2_CMD = 2             # [rad] TCC2 drive command
 ENGINE_ON = 3            # [-] braking engine on (1) / off (0); continuous for the optimiser
 LTE = slice(4, 12)       # [-] stabilisation engines 1..8 on level, 0..1
-NU = 12
+RISER_ATTACHED = 12      # [-] 1 while the lander hangs on the parachute riser, 0 after separation
+NU = 13
 
 # dispersion parameters p (24); nominal values in NOMINAL_P
 CM_OFFSET_B = slice(0, 3)        # [m] centre-of-mass offset from the nominal, body axes
@@ -42,11 +48,25 @@ LTE_SCALE = slice(9, 17)         # [-] per-LTE thrust factor (0: stuck closed)
 INERTIA_SCALE = slice(17, 20)    # [-] factors on Ixx, Iyy, Izz
 DRIVE_LAG_SCALE = slice(20, 23)  # [-] factors on the TCD, TCC1, TCC2 drive lags
 THRUST_LAG_SCALE = 23            # [-] factor on the thrust lag
-NP = 24
+PARACHUTE_DRAG_KG_PER_M = 24     # [kg/m] canopy drag k, F = -k |v_rel| v_rel (k = m g / v^2)
+WIND_L = slice(25, 28)           # [m/s] wind velocity in L (the canopy's drag is relative to it)
+GROUND_GRADIENT = slice(28, 30)  # [-] (gx, gy): the ground is z_L = gx x_L + gy y_L
+GROUND_CONTACT = 30              # [-] 1: the legs meet the ground plane; 0: no ground (free flight)
+FRICTION_SCALE = 31              # [-] factor on the legs' friction coefficient
+NP = 32
 
 NOMINAL_P = np.ones(NP)
 NOMINAL_P[CM_OFFSET_B] = 0.0
+NOMINAL_P[PARACHUTE_DRAG_KG_PER_M] = 0.0
+NOMINAL_P[WIND_L] = 0.0
+NOMINAL_P[GROUND_GRADIENT] = 0.0
 NOMINAL_P.setflags(write=False)
+"""Nominal dispersions: riser detached (an input), no wind, no drag, flat ground with contact."""
+
+FREE_FLIGHT_P = NOMINAL_P.copy()
+FREE_FLIGHT_P[GROUND_CONTACT] = 0.0
+FREE_FLIGHT_P.setflags(write=False)
+"""Nominal dispersions without the ground: the optimiser's model, whose flight ends at z_L = 0."""
 
 
 def nominal_parameters(n: int = 1) -> np.ndarray:

@@ -124,6 +124,50 @@ class StabilisationEngines:
 
 
 @dataclass(frozen=True)
+class Parachute:
+    """Parachute canopy (a point mass with quadratic drag) on a riser to the lander.
+
+    The riser is a spring-damper that only pulls: tension ``max(0, k (s - l) + c ds/dt)`` while
+    its length ``s`` exceeds ``riser_length_m``, zero when slack. The drag coefficient and the wind
+    are per-flight values (dispersion vector ``p``), not vehicle constants.
+    """
+
+    canopy_mass_kg: float = positive()
+    riser_length_m: float = positive()
+    riser_stiffness_N_per_m: float = positive()
+    riser_damping_N_s_per_m: float = nonnegative()
+    attachment_B_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """[m] riser attachment point in body axes, from the nominal centre of mass (+X_b: the top)."""
+
+    def __post_init__(self) -> None:
+        if self.attachment_B_m[0] <= 0.0:
+            raise ConfigError("parachute.attachment_B_m", "must lie on the +X_b side (x > 0)")
+
+
+@dataclass(frozen=True)
+class LandingLegs:
+    """Four landing legs: spring-damper feet against the ground with regularised friction.
+
+    Normal force per foot ``max(0, k d + c dd/dt)`` for a penetration ``d > 0`` along the ground
+    normal; friction ``-mu N v_t / sqrt(|v_t|^2 + v_eps^2)`` against the foot's tangential
+    velocity ``v_t`` (smooth Coulomb friction: ``mu N`` once ``|v_t| >> v_eps``).
+    """
+
+    stiffness_N_per_m: float = positive()
+    damping_N_s_per_m: float = nonnegative()
+    friction_coefficient: float = positive()
+    friction_speed_m_s: float = positive()
+    """[m/s] regularisation speed v_eps of the friction law."""
+    foot_positions_B_m: tuple[tuple[float, float, float], ...] = ()
+    """[m] 4 rows (x, y, z): the feet in body axes, from the nominal centre of mass."""
+
+    def __post_init__(self) -> None:
+        if len(self.foot_positions_B_m) != 4:
+            raise ConfigError("legs.foot_positions_B_m",
+                              f"must have 4 rows (one per foot), got {len(self.foot_positions_B_m)}")
+
+
+@dataclass(frozen=True)
 class Mars:
     """Plane-parallel Mars environment."""
 
@@ -138,6 +182,8 @@ class VehicleParams:
     mass: MassProperties
     engine: BrakingEngine
     lte: StabilisationEngines
+    parachute: Parachute
+    legs: LandingLegs
     mars: Mars
 
     @property

@@ -9,7 +9,7 @@ Two backends compute the same thing:
   ``tests/dynamics/test_plant.py`` proves the twin equal to the symbolic model to 1e-9 on random
   states, inputs and dispersions.
 
-Arrays are batched on the first axis: ``x`` (n, 18), ``u`` (n, 12), ``p`` (n, 24); n = 1 is a
+Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 32); n = 1 is a
 single landing. Integration is RK4 with ``u`` and ``p`` held over the step (zero-order hold, as
 the onboard computer issues its commands once per control cycle).
 """
@@ -18,12 +18,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import casadi as ca
 import numba
 import numpy as np
 
 from . import layout as L
-from .frames import Q_LB_UPRIGHT
+from .frames import Q_LB_UPRIGHT, dcm_from_quat
 from .params import VehicleParams
 from .rigid_body import rigid_body_6dof, rk4_step_function
 
@@ -31,7 +33,9 @@ from .rigid_body import rigid_body_6dof, rk4_step_function
 _G, _VE, _VE_LTE, _PMIN, _TCD_SLOPE, _TCD_MIN, _TCD_MAX, _TCC_MAX = range(8)
 _TCC_SHIFT, _DRIVE_LAG, _RATE_MAX, _THRUST_LAG, _IXX, _IYY, _IZZ, _R_CH, _F_LTE = range(8, 17)
 _LTE_POS, _LTE_DIR = 17, 41
-_NC = 65
+_M_C, _RISER_L, _RISER_K, _RISER_C, _ATTACH = 65, 66, 67, 68, 69
+_LEG_K, _LEG_C, _MU, _V_EPS, _FOOT_REACH, _FEET = 72, 73, 74, 75, 76, 77
+_NC = 89
 
 
 def pack_constants(vehicle: VehicleParams) -> np.ndarray:
@@ -45,7 +49,15 @@ def pack_constants(vehicle: VehicleParams) -> np.ndarray:
         e.thrust_lag_s, *vehicle.inertia_B_kg_m2, e.chamber_radius_m, lte.thrust_N,
     ]
     c[_LTE_POS:_LTE_DIR] = np.ravel(lte.positions_B_m)
-    c[_LTE_DIR:] = np.ravel(lte.directions_B)
+    c[_LTE_DIR:_M_C] = np.ravel(lte.directions_B)
+    ch, legs = vehicle.parachute, vehicle.legs
+    c[_M_C:_ATTACH] = (ch.canopy_mass_kg, ch.riser_length_m, ch.riser_stiffness_N_per_m,
+                       ch.riser_damping_N_s_per_m)
+    c[_ATTACH:_LEG_K] = ch.attachment_B_m
+    feet = np.asarray(legs.foot_positions_B_m, dtype=float)
+    c[_LEG_K:_FEET] = (legs.stiffness_N_per_m, legs.damping_N_s_per_m, legs.friction_coefficient,
+                       legs.friction_speed_m_s, np.linalg.norm(feet, axis=1).max())
+    c[_FEET:] = np.ravel(feet)
     return c
 
 
@@ -53,6 +65,87 @@ def pack_constants(vehicle: VehicleParams) -> np.ndarray:
 def _clip(v, lo, hi):
     return min(max(v, lo), hi)
 
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _torque_of(ax, ay, az, flx, fly, flz, r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Body-axes torque about the CoM of the force (flx, fly, flz) in L at the body arm a."""
+    fbx = r00 * flx + r10 * fly + r20 * flz
+    fby = r01 * flx + r11 * fly + r21 * flz
+    fbz = r02 * flx + r12 * fly + r22 * flz
+    return ay * fbz - az * fby, az * fbx - ax * fbz, ax * fby - ay * fbx
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Position and velocity in L of the body point at arm (ax, ay, az) from the CoM."""
+    wx, wy, wz = x[10], x[11], x[12]
+    cx, cy, cz = wy * az - wz * ay, wz * ax - wx * az, wx * ay - wy * ax
+    return (x[0] + (r00 * ax + r01 * ay + r02 * az), x[1] + (r10 * ax + r11 * ay + r12 * az),
+            x[2] + (r20 * ax + r21 * ay + r22 * az), x[3] + (r00 * cx + r01 * cy + r02 * cz),
+            x[4] + (r10 * cx + r11 * cy + r12 * cz), x[5] + (r20 * cx + r21 * cy + r22 * cz))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Riser pull on the lander: (force in L (3), torque in B (3), tension)."""
+    if u[12] == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ax, ay, az = c[_ATTACH] - p[0], c[_ATTACH + 1] - p[1], c[_ATTACH + 2] - p[2]
+    px, py, pz, vx, vy, vz = _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    dx, dy, dz = x[18] - px, x[19] - py, x[20] - pz
+    s = math.sqrt(dx * dx + dy * dy + dz * dz + 1e-18)
+    if s <= c[_RISER_L]:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    ex, ey, ez = dx / s, dy / s, dz / s
+    s_dot = ex * (x[21] - vx) + ey * (x[22] - vy) + ez * (x[23] - vz)
+    ten = u[12] * max(0.0, c[_RISER_K] * (s - c[_RISER_L]) + c[_RISER_C] * s_dot)
+    fx, fy, fz = ten * ex, ten * ey, ten * ez
+    tx, ty, tz = _torque_of(ax, ay, az, fx, fy, fz, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    return fx, fy, fz, tx, ty, tz, ten
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22, normal_out, store):
+    """Leg loads on the lander: (force in L (3), torque in B (3)); normals into ``normal_out``.
+
+    ``normal_out[0:4]`` receives the four normal forces when ``store`` is true.
+    """
+    fx = fy = fz = tx = ty = tz = 0.0
+    gx, gy = p[28], p[29]
+    inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+    nx, ny, nz = -gx * inv, -gy * inv, inv
+    # R of an unnormalised q scales by |q|^2: no foot reaches further than this from the CoM
+    qq = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]
+    reach = (c[_FOOT_REACH] + math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])) * qq
+    if nx * x[0] + ny * x[1] + nz * x[2] > reach:  # every foot above the ground
+        return fx, fy, fz, tx, ty, tz
+    mu = c[_MU] * p[31]
+    eps2 = c[_V_EPS] * c[_V_EPS]
+    for i in range(4):
+        ax = c[_FEET + 3 * i] - p[0]
+        ay = c[_FEET + 3 * i + 1] - p[1]
+        az = c[_FEET + 3 * i + 2] - p[2]
+        px, py, pz, vx, vy, vz = _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21,
+                                        r22)
+        depth = -(nx * px + ny * py + nz * pz)
+        if depth <= 0.0:
+            continue
+        v_n = nx * vx + ny * vy + nz * vz
+        normal = p[30] * max(0.0, c[_LEG_K] * depth - c[_LEG_C] * v_n)
+        if store:
+            normal_out[i] = normal
+        vtx, vty, vtz = vx - v_n * nx, vy - v_n * ny, vz - v_n * nz
+        slip = mu * normal / math.sqrt(vtx * vtx + vty * vty + vtz * vtz + eps2)
+        gfx, gfy, gfz = normal * nx - slip * vtx, normal * ny - slip * vty, normal * nz - slip * vtz
+        qx, qy, qz = _torque_of(ax, ay, az, gfx, gfy, gfz, r00, r01, r02, r10, r11, r12, r20,
+                                r21, r22)
+        fx += gfx
+        fy += gfy
+        fz += gfz
+        tx += qx
+        ty += qy
+        tz += qz
+    return fx, fy, fz, tx, ty, tz
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(x, u, p, c, xdot, aux):
@@ -92,15 +185,33 @@ def _rhs(x, u, p, c, xdot, aux):
         tz += ax * gy - ay * gx
         lte_flow += fj
     m = x[13]
-    fbx, fby, fbz = fx / m, fy / m, fz / m
     q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    ax_l = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * fbx + 2 * (q1 * q2 - q0 * q3) * fby
-            + 2 * (q1 * q3 + q0 * q2) * fbz)
-    ay_l = (2 * (q1 * q2 + q0 * q3) * fbx + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * fby
-            + 2 * (q2 * q3 - q0 * q1) * fbz)
-    az_l = (2 * (q1 * q3 - q0 * q2) * fbx + 2 * (q2 * q3 + q0 * q1) * fby
-            + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * fbz)
     wx, wy, wz = x[10], x[11], x[12]
+    # R_LB, the same unnormalised formula as frames.dcm_from_quat
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    # external loads: riser (force in L, torque in B) and legs (xdot is not written by _legs)
+    rfx, rfy, rfz, rtx, rty, rtz, _ = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20,
+                                             r21, r22)
+    lfx = lfy = lfz = ltx = lty = ltz = 0.0
+    if p[30] != 0.0:
+        lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
+                                             r22, xdot, False)
+    elx, ely, elz = rfx + lfx, rfy + lfy, rfz + lfz
+    ebx = r00 * elx + r10 * ely + r20 * elz
+    eby = r01 * elx + r11 * ely + r21 * elz
+    ebz = r02 * elx + r12 * ely + r22 * elz
+    fbx, fby, fbz = (fx + ebx) / m, (fy + eby) / m, (fz + ebz) / m
+    ax_l = r00 * fbx + r01 * fby + r02 * fbz
+    ay_l = r10 * fbx + r11 * fby + r12 * fbz
+    az_l = r20 * fbx + r21 * fby + r22 * fbz
     ixx, iyy, izz = c[_IXX] * p[17], c[_IYY] * p[18], c[_IZZ] * p[19]
     xdot[0] = x[3]
     xdot[1] = x[4]
@@ -112,9 +223,9 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[7] = (q0 * wx + q2 * wz - q3 * wy) / 2
     xdot[8] = (q0 * wy - q1 * wz + q3 * wx) / 2
     xdot[9] = (q0 * wz + q1 * wy - q2 * wx) / 2
-    xdot[10] = (tx - (wy * izz * wz - wz * iyy * wy)) / ixx
-    xdot[11] = (ty - (wz * ixx * wx - wx * izz * wz)) / iyy
-    xdot[12] = (tz - (wx * iyy * wy - wy * ixx * wx)) / izz
+    xdot[10] = (tx + (rtx + ltx) - (wy * izz * wz - wz * iyy * wy)) / ixx
+    xdot[11] = (ty + (rty + lty) - (wz * ixx * wx - wx * izz * wz)) / iyy
+    xdot[12] = (tz + (rtz + ltz) - (wx * iyy * wy - wy * ixx * wx)) / izz
     xdot[13] = -((p1 + p2 + p3 + p4) / (c[_VE] * p[4]) + lte_flow / c[_VE_LTE])
     rate = c[_RATE_MAX]
     cmd = _clip(u[0], c[_TCD_MIN], c[_TCD_MAX])
@@ -125,6 +236,14 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[16] = _clip((cmd - x[16]) / (c[_DRIVE_LAG] * p[22]), -rate, rate)
     thrust_cmd = u[3] * p[3] * (c[_PMIN] + c[_TCD_SLOPE] * (x[14] - c[_TCD_MIN]))
     xdot[17] = (thrust_cmd - thrust) / (c[_THRUST_LAG] * p[23])
+    # canopy: riser pull (the reaction of the lander's), quadratic drag against the wind, gravity
+    vrx, vry, vrz = x[21] - p[25], x[22] - p[26], x[23] - p[27]
+    drag = p[24] * math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
+    m_c = c[_M_C]
+    xdot[18], xdot[19], xdot[20] = x[21], x[22], x[23]
+    xdot[21] = (-rfx - drag * vrx) / m_c
+    xdot[22] = (-rfy - drag * vry) / m_c
+    xdot[23] = (-rfz - drag * vrz) / m_c - c[_G]
     aux[0], aux[1], aux[2] = fbx, fby, fbz
     aux[3], aux[4], aux[5], aux[6] = p1, p2, p3, p4
     aux[7], aux[8], aux[9] = tx, ty, tz
@@ -134,6 +253,35 @@ def _rhs(x, u, p, c, xdot, aux):
 def _derivative_batch(x, u, p, c, xdot, aux):
     for i in range(x.shape[0]):
         _rhs(x[i], u[i], p[i], c, xdot[i], aux[i])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def contact_loads(x, u, p, c, out):
+    """Riser tension [N] into ``out[0]`` and the four feet's normal forces [N] into ``out[1:5]``.
+
+    One case; the same terms as :func:`_rhs` (the closed loop reads them for its touch and
+    separation logic).
+    """
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    out[:5] = 0.0
+    out[0] = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)[6]
+    if p[30] != 0.0:
+        _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22, out[1:5], True)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _loads_batch(x, u, p, c, out):
+    for i in range(x.shape[0]):
+        contact_loads(x[i], u[i], p[i], c, out[i])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -178,13 +326,17 @@ class PlantOutputs:
     """Derivative and actuator outputs of a batch of cases (first axis: case)."""
 
     xdot: np.ndarray
-    """(n, 18) state derivative."""
+    """(n, 24) state derivative."""
     f_B: np.ndarray
     """[m/s^2] (n, 3) specific force in body axes (what the accelerometers measure)."""
     chamber_thrust_N: np.ndarray
     """[N] (n, 4) thrust of chambers 1..4."""
     torque_B_Nm: np.ndarray
     """[N m] (n, 3) actuator torque about the centre of mass, body axes."""
+    riser_tension_N: np.ndarray
+    """[N] (n,) parachute riser tension (0 when detached or slack)."""
+    foot_normal_N: np.ndarray
+    """[N] (n, 4) normal ground force on feet 1..4 (0 off the ground)."""
 
 
 class Plant:
@@ -226,15 +378,19 @@ class Plant:
         n = x.shape[0]
         if self.backend == "casadi":
             res = self.function.map(n)(x.T, u.T, p.T)
-            xdot, f_B, ch, tq = (np.asarray(r).T for r in res)
-            return PlantOutputs(xdot, f_B, ch, tq)
+            xdot, f_B, ch, tq, ten, nf = (np.asarray(r).T for r in res)
+            return PlantOutputs(xdot, f_B, ch, tq, ten[:, 0], nf)
         xdot = np.empty((n, L.NX))
         aux = np.empty((n, 10))
-        _derivative_batch(np.ascontiguousarray(x), u, p, self.constants, xdot, aux)
-        return PlantOutputs(xdot, aux[:, 0:3], aux[:, 3:7], aux[:, 7:10])
+        loads = np.empty((n, 5))
+        x = np.ascontiguousarray(x)
+        _derivative_batch(x, u, p, self.constants, xdot, aux)
+        _loads_batch(x, u, p, self.constants, loads)
+        return PlantOutputs(xdot, aux[:, 0:3], aux[:, 3:7], aux[:, 7:10], loads[:, 0],
+                            loads[:, 1:5])
 
     def step(self, x, u, p=L.NOMINAL_P, dt: float = 0.005, substeps: int = 1) -> np.ndarray:
-        """Advance a batch by ``dt`` seconds with ``substeps`` RK4 steps; returns (n, 18)."""
+        """Advance a batch by ``dt`` seconds with ``substeps`` RK4 steps; returns (n, 24)."""
         x, u, p = self._batch(x, u, p)
         n = x.shape[0]
         if self.backend == "casadi":
@@ -255,7 +411,11 @@ def initial_state(
     mass_kg: float | None = None,
     thrust_N: float = 0.0,
 ) -> np.ndarray:
-    """Return an 18-vector state; drives at the thrust's TCD angle, TCC at zero, upright default."""
+    """Return a state; drives at the thrust's TCD angle, TCC at zero, upright default.
+
+    The canopy hangs above the riser attachment (:func:`hang_canopy`), whether or not the riser
+    is attached (its input decides).
+    """
     x = np.zeros(L.NX)
     x[L.R_L] = r_L_m
     x[L.V_L] = v_L_m_s
@@ -264,4 +424,32 @@ def initial_state(
     x[L.MASS] = vehicle.mass.wet_mass_kg if mass_kg is None else mass_kg
     x[L.TCD] = vehicle.engine.tcd_angle_for_thrust(max(thrust_N, vehicle.engine.thrust_min_N))
     x[L.THRUST] = thrust_N
+    return hang_canopy(vehicle, x)
+
+
+def hang_canopy(vehicle: VehicleParams, x, tension_N: float | None = None,
+                cm_offset_B_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Return ``x`` with the canopy straight above the riser attachment, at the lander's velocity.
+
+    Parameters
+    ----------
+    vehicle
+        The lander.
+    x
+        [-] state; its canopy entries are replaced (a copy is returned).
+    tension_N
+        [N] riser tension that sets the stretch; default the lander's weight ``m g`` (a steady
+        descent with the engine off).
+    cm_offset_B_m
+        [m] the case's centre-of-mass offset (``p[CM_OFFSET_B]``).
+    """
+    x = np.array(x, dtype=float)
+    ch = vehicle.parachute
+    if tension_N is None:
+        tension_N = x[L.MASS] * vehicle.mars.gravity_m_s2
+    r = np.array(dcm_from_quat(x[L.Q_LB]))
+    arm = np.asarray(ch.attachment_B_m) - np.asarray(cm_offset_B_m, dtype=float)
+    length = ch.riser_length_m + max(tension_N, 0.0) / ch.riser_stiffness_N_per_m
+    x[L.R_CANOPY_L] = x[L.R_L] + r @ arm + np.array([0.0, 0.0, length])
+    x[L.V_CANOPY_L] = x[L.V_L] + r @ np.cross(x[L.W_B], arm)
     return x

@@ -13,9 +13,22 @@ Equations (landing frame L, Z_l up; body frame B, X_b the thrust axis)::
     dm/dt = -sum(P_c) / (Isp g0) - sum(F_lte) / (Isp_lte g0)
     dDel_i/dt = clip((clip(Del_i_cmd) - Del_i) / tau_drive, -rate_max, +rate_max)
     dP/dt = (on * k_P * P_char(Del1) - P) / tau_P
+    dr_C/dt = v_C
+    dv_C/dt = (-T e - k |v_C - wind_L| (v_C - wind_L)) / m_C + (0, 0, -g)
 
-with ``F_B`` and ``M_B`` the sums over the four chambers (thrust along +X_b) and the eight
-stabilisation engines, torques taken about the dispersed centre of mass.
+with ``F_B`` and ``M_B`` the sums over the four chambers (thrust along +X_b), the eight
+stabilisation engines and the external loads, torques taken about the dispersed centre of mass.
+The external loads (:func:`external_loads`) are
+
+* the parachute riser: a spring-damper from the attachment point A on the lander to the canopy C
+  (a point mass with quadratic drag), that only pulls: ``T = attached * max(0, k_r (s - l) +
+  c_r ds/dt)`` while ``s = |r_C - r_A| > l``, else 0, along ``e = (r_C - r_A) / s``;
+* the four legs: for a foot penetrating the ground plane ``z = gx x + gy y`` by ``d`` along its
+  upward normal ``n``, ``N = contact * max(0, k_l d + c_l dd/dt)`` along ``n`` and the smooth
+  Coulomb friction ``-mu N v_t / sqrt(|v_t|^2 + v_eps^2)`` against the foot's tangential velocity.
+
+With the riser detached and no foot in the ground both are exactly zero: the lander's equations
+are then those of the free-flying model, number for number.
 """
 
 from __future__ import annotations
@@ -23,7 +36,7 @@ from __future__ import annotations
 import casadi as ca
 
 from . import layout as L
-from .frames import quat_multiply, rotate
+from .frames import dcm_from_quat, quat_multiply, rotate
 from .params import VehicleParams
 
 
@@ -82,6 +95,90 @@ def actuator_forces(vehicle: VehicleParams, x, u, p):
     return ca.vertcat(*chamber), ca.vertcat(*force), ca.vertcat(*torque), flow
 
 
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _dcm(q):
+    """R_LB of ``q`` as nested lists (the same unnormalised formula as the compiled twin)."""
+    return [list(row) for row in dcm_from_quat(q)]
+
+
+def _to_body(r, f_L):
+    """R^T f: a landing-frame vector in body axes."""
+    return [r[0][i] * f_L[0] + r[1][i] * f_L[1] + r[2][i] * f_L[2] for i in range(3)]
+
+
+def _point_kinematics(x, r, w, arm):
+    """Position and velocity in L of a body point at ``arm`` (body axes) from the CoM."""
+    arm_L = [_dot(r[i], arm) for i in range(3)]
+    wxa = _cross(w, arm)
+    vel_L = [_dot(r[i], wxa) for i in range(3)]
+    pos = [x[L.R_L][i] + arm_L[i] for i in range(3)]
+    vel = [x[L.V_L][i] + vel_L[i] for i in range(3)]
+    return pos, vel
+
+
+def external_loads(vehicle: VehicleParams, x, u, p):
+    """Riser and leg loads on the lander, and the canopy's acceleration (CasADi expressions).
+
+    Returns
+    -------
+    tuple
+        ``(force_L_N (3,), torque_B_Nm (3,), canopy_accel_L_m_s2 (3,), riser_tension_N,
+        foot_normal_N (4,))``: force on the lander in L, its torque about the dispersed centre
+        of mass in body axes, and the canopy's acceleration including gravity.
+    """
+    chute, legs = vehicle.parachute, vehicle.legs
+    q = [x[L.Q_LB][i] for i in range(4)]
+    w = [x[L.W_B][i] for i in range(3)]
+    cm = [p[L.CM_OFFSET_B][i] for i in range(3)]
+    r = _dcm(q)
+
+    # riser: attachment A on the lander to the canopy C
+    arm = [chute.attachment_B_m[i] - cm[i] for i in range(3)]
+    pos_a, vel_a = _point_kinematics(x, r, w, arm)
+    d = [x[L.R_CANOPY_L][i] - pos_a[i] for i in range(3)]
+    s = ca.sqrt(_dot(d, d) + 1e-18)
+    e = [d[i] / s for i in range(3)]
+    s_dot = _dot(e, [x[L.V_CANOPY_L][i] - vel_a[i] for i in range(3)])
+    pull = ca.fmax(0.0, chute.riser_stiffness_N_per_m * (s - chute.riser_length_m)
+                   + chute.riser_damping_N_s_per_m * s_dot)
+    tension = u[L.RISER_ATTACHED] * ca.if_else(s > chute.riser_length_m, pull, 0.0)
+    force = [tension * e[i] for i in range(3)]
+    torque = list(_cross(arm, _to_body(r, force)))
+
+    v_rel = [x[L.V_CANOPY_L][i] - p[L.WIND_L][i] for i in range(3)]
+    # |v_rel| regularised at 1e-9 m/s: a finite derivative at rest (the optimiser's canopy is)
+    drag = p[L.PARACHUTE_DRAG_KG_PER_M] * ca.sqrt(_dot(v_rel, v_rel) + 1e-18)
+    m_c = chute.canopy_mass_kg
+    acc_c = [(-force[i] - drag * v_rel[i]) / m_c for i in range(3)]
+    acc_c[2] = acc_c[2] - vehicle.mars.gravity_m_s2
+
+    # legs against the ground plane z = gx x + gy y
+    gx, gy = p[L.GROUND_GRADIENT][0], p[L.GROUND_GRADIENT][1]
+    inv = 1.0 / ca.sqrt(1.0 + gx * gx + gy * gy)
+    n = [-gx * inv, -gy * inv, inv]
+    mu = legs.friction_coefficient * p[L.FRICTION_SCALE]
+    normals = []
+    for foot in legs.foot_positions_B_m:
+        arm = [foot[i] - cm[i] for i in range(3)]
+        pos_f, vel_f = _point_kinematics(x, r, w, arm)
+        depth = -_dot(n, pos_f)
+        v_n = _dot(n, vel_f)
+        push = ca.fmax(0.0, legs.stiffness_N_per_m * depth - legs.damping_N_s_per_m * v_n)
+        normal = p[L.GROUND_CONTACT] * ca.if_else(depth > 0.0, push, 0.0)
+        v_t = [vel_f[i] - v_n * n[i] for i in range(3)]
+        slip = mu * normal / ca.sqrt(_dot(v_t, v_t) + legs.friction_speed_m_s ** 2)
+        f_foot = [normal * n[i] - slip * v_t[i] for i in range(3)]
+        t_foot = _cross(arm, _to_body(r, f_foot))
+        force = [force[i] + f_foot[i] for i in range(3)]
+        torque = [torque[i] + t_foot[i] for i in range(3)]
+        normals.append(normal)
+    return (ca.vertcat(*force), ca.vertcat(*torque), ca.vertcat(*acc_c), tension,
+            ca.vertcat(*normals))
+
+
 def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     """Build the 6-DoF equations of motion as a CasADi ``Function``.
 
@@ -93,9 +190,10 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     Returns
     -------
     casadi.Function
-        ``rigid_body_6dof(x[18], u[12], p[24]) -> (xdot[18], f_B[3], chamber_thrust_N[4],
-        torque_B_Nm[3])``; ``f_B`` [m/s^2] is the specific force in body axes (what an
-        accelerometer at the centre of mass measures).
+        ``rigid_body_6dof(x[24], u[13], p[32]) -> (xdot[24], f_B[3], chamber_thrust_N[4],
+        torque_B_Nm[3], riser_tension_N, foot_normal_N[4])``; ``f_B`` [m/s^2] is the specific
+        force in body axes (what an accelerometer at the centre of mass measures: actuators,
+        riser and legs), ``torque_B_Nm`` the actuators' torque alone.
     """
     eng = vehicle.engine
     x = ca.SX.sym("x", L.NX)
@@ -106,8 +204,10 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     w = [x[L.W_B][i] for i in range(3)]
     mass = x[L.MASS]
     chamber, force, torque, flow = actuator_forces(vehicle, x, u, p)
+    ext_L, ext_torque, acc_c, tension, normals = external_loads(vehicle, x, u, p)
+    ext_B = _to_body(_dcm(q), [ext_L[i] for i in range(3)])
 
-    f_B = force / mass
+    f_B = ca.vertcat(*[(force[i] + ext_B[i]) / mass for i in range(3)])
     a_L = rotate(q, [f_B[i] for i in range(3)])
     dv = ca.vertcat(a_L[0], a_L[1], a_L[2] - vehicle.mars.gravity_m_s2)
     dq = ca.vertcat(*quat_multiply(q, (0, w[0], w[1], w[2]))) / 2
@@ -115,7 +215,7 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     inertia = [vehicle.inertia_B_kg_m2[i] * p[L.INERTIA_SCALE][i] for i in range(3)]
     jw = [inertia[i] * w[i] for i in range(3)]
     gyro = _cross(w, jw)
-    dw = ca.vertcat(*[(torque[i] - gyro[i]) / inertia[i] for i in range(3)])
+    dw = ca.vertcat(*[(torque[i] + ext_torque[i] - gyro[i]) / inertia[i] for i in range(3)])
 
     limits = (
         (eng.tcd_angle_min_rad, eng.tcd_angle_max_rad),
@@ -133,13 +233,13 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     thrust_cmd = u[L.ENGINE_ON] * p[L.THRUST_SCALE] * thrust_char
     dthrust = (thrust_cmd - x[L.THRUST]) / (eng.thrust_lag_s * p[L.THRUST_LAG_SCALE])
 
-    xdot = ca.vertcat(x[L.V_L], dv, dq, dw, -flow, *ddrive, dthrust)
+    xdot = ca.vertcat(x[L.V_L], dv, dq, dw, -flow, *ddrive, dthrust, x[L.V_CANOPY_L], acc_c)
     return ca.Function(
         "rigid_body_6dof",
         [x, u, p],
-        [xdot, f_B, chamber, torque],
+        [xdot, f_B, chamber, torque, tension, normals],
         ["x", "u", "p"],
-        ["xdot", "f_B", "chamber_thrust_N", "torque_B_Nm"],
+        ["xdot", "f_B", "chamber_thrust_N", "torque_B_Nm", "riser_tension_N", "foot_normal_N"],
     )
 
 

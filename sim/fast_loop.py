@@ -76,8 +76,11 @@ P_GX, P_GY, P_NORMAL, P_TRIGGER = 15, 16, 17, 20
 P_SIZE = 21
 # results
 R_STATUS, R_CAUSE, R_T, R_T_SEP, R_MAX_TILT, R_MAX_DP, R_SEPARATED = 0, 1, 2, 3, 4, 5, 6
-R_X, R_X_SEP, R_MODE_T, R_NAV = 7, 25, 43, 55
-R_SIZE = 59
+R_X = 7
+R_X_SEP = R_X + layout.NX
+R_MODE_T = R_X_SEP + layout.NX
+R_NAV = R_MODE_T + 12
+R_SIZE = R_NAV + 4
 CAUSES = ("", "fuel-exhausted", "timeout")
 STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
 NOISE_CYCLES = 4500
@@ -236,7 +239,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, g, nc, ns, beams, us, imu
     xb = np.empty((1, nx))
     xb[0] = x0
     xn = np.empty((1, nx))
-    u = np.zeros((1, 12))
+    u = np.zeros((1, layout.NU))
     xdot, aux = np.empty(nx), np.empty(10)
     k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
                                  np.empty(nx), np.empty(10))

@@ -117,7 +117,7 @@ def run_checks(vehicle: VehicleParams, plant: Plant | None = None) -> list[Check
     # compiled twin = symbolic model on random states
     rng = np.random.default_rng(2)
     n = 64
-    xs = np.tile(initial_state(vehicle, thrust_N=8000.0), (n, 1)) + rng.normal(0, 0.3, (n, 18))
+    xs = np.tile(initial_state(vehicle, thrust_N=8000.0), (n, 1)) + rng.normal(0, 0.3, (n, layout.NX))
     us = rng.uniform(0, 1, (n, layout.NU))
     ps = layout.nominal_parameters(n) + rng.normal(0, 0.05, (n, layout.NP))
     a = plant.outputs(xs, us, ps).xdot

@@ -84,7 +84,7 @@ class Ipopt6Dof:
         X = ca.reshape(w[1:1 + nX], nx, n + 1) * ca.repmat(ca.DM(xs), 1, n + 1)
         Uf = ca.reshape(w[1 + nX:], nu, n) * ca.repmat(ca.DM(us), 1, n)
         dt = tf / n
-        p = ca.DM(layout.NOMINAL_P)
+        p = ca.DM(layout.FREE_FLIGHT_P)
         g, lbg, ubg = [], [], []
 
         def add(expr, lb, ub):
@@ -94,7 +94,7 @@ class Ipopt6Dof:
 
         gap = eng.drive_rate_max_rad_s * eng.drive_lag_s
         cos_tilt = math.cos(sc.max_tilt_rad)
-        U = ca.vertcat(Uf[0:3, :], ca.DM.ones(1, n), Uf[3:, :])
+        U = ca.vertcat(Uf[0:3, :], ca.DM.ones(1, n), Uf[3:, :], ca.DM.zeros(layout.NU - 12, n))
         Xn = step.map(n)(X[:, :n], U, ca.repmat(p, 1, n), ca.repmat(dt, 1, n))
         add(ca.vec((Xn - X[:, 1:]) / ca.repmat(ca.DM(xs), 1, n)), 0.0, 0.0)
         add(ca.vec((Uf[0:3, :] - X[layout.TCD:layout.TCD + 3, :n]) / gap), -1.0, 1.0)
@@ -121,7 +121,7 @@ class Ipopt6Dof:
         x0 = np.zeros(nx)
         x0[layout.R_L], x0[layout.V_L] = sc.r0_m, sc.v0_m_s
         x0[layout.Q_LB], x0[layout.MASS] = Q_LB_UPRIGHT, problem.m0_kg
-        fixed0 = [*range(0, 14), layout.TCC1, layout.TCC2]
+        fixed0 = [*range(0, 14), layout.TCC1, layout.TCC2, *range(18, nx)]
         xl[0, fixed0] = xu[0, fixed0] = x0[fixed0]
         xl[n, 2] = xu[n, 2] = 0.0
         xl[n, 5], xu[n, 5] = vz_min, vz_max
