@@ -16,9 +16,8 @@ the onboard computer issues its commands once per control cycle).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 import numba

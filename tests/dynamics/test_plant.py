@@ -13,12 +13,12 @@ EXPECTED = {
     # reference lander (dynamics/data/reference_lander.toml)
     "g_m_s2": 3.711,
     "isp_s": 300.0,
-    # twin vs symbolic: DESIGN.md "One model, two users"
+    # twin vs symbolic: docs/design.md "One model, two users"
     "twin_rel_tol": 1e-9,
-    # torque-free rigid body: |q|, H_L and T conserved; issue 2 asks 1e-9 relative over 100 s
+    # torque-free rigid body: |q|, H_L and T conserved to 1e-9 relative over 100 s
     "conservation_rel_tol": 1e-9,
     "conservation_time_s": 100.0,
-    # torques (issue 2): 0.01 m CoM offset under P -> 0.01 P; TCC: 12 N/deg x angle x 0.7 m
+    # torques: 0.01 m CoM offset under P -> 0.01 P; TCC: 12 N/deg x angle x 0.7 m
     "cm_offset_m": 0.01,
     "tcc_N_per_deg": 12.0,
     "chamber_arm_m": 0.7,
@@ -52,25 +52,59 @@ def settled(vehicle, thrust_N, **kw):
 
 
 def random_cases(vehicle, n, seed):
+    """Random states, inputs and dispersions; half hang on a taut or slack riser, and the feet
+    of most are in or near a sloped ground, so that every term of the model is exercised."""
     rng = np.random.default_rng(seed)
-    x = np.tile(initial_state(vehicle, thrust_N=9000.0), (n, 1)) + rng.normal(0, 0.4, (n, 18))
+    x = np.tile(initial_state(vehicle, thrust_N=9000.0), (n, 1))
+    x += rng.normal(0, 0.4, (n, layout.NX))
     x[:, layout.MASS] = rng.uniform(1350, 1500, n)
     x[:, layout.THRUST] = rng.uniform(0, 16000, n)
+    x[:, 2] = rng.uniform(-0.5, 2.5, n)  # CoM height: feet in and out of the ground
+    x[:, layout.R_CANOPY_L] = x[:, layout.R_L] + rng.normal(0, 1.0, (n, 3)) + (0, 0, 26.0)
+    x[:, layout.V_CANOPY_L] = x[:, layout.V_L] + rng.normal(0, 2.0, (n, 3))
     u = rng.uniform(0, 1, (n, layout.NU))
     u[:, :3] = rng.normal(0, 1.0, (n, 3))  # commands beyond the drive limits exercise the clips
+    u[:, layout.RISER_ATTACHED] = rng.integers(0, 2, n)
     p = layout.nominal_parameters(n) + rng.normal(0, 0.05, (n, layout.NP))
+    p[:, layout.PARACHUTE_DRAG_KG_PER_M] = rng.uniform(0, 5, n)
+    p[:, layout.WIND_L] = rng.normal(0, 5, (n, 3))
+    p[:, layout.GROUND_GRADIENT] = rng.uniform(-0.27, 0.27, (n, 2))  # slopes to 15 deg and more
     return x, u, p
 
 
 def test_twin_equals_symbolic_model(vehicle, plant):
-    x, u, p = random_cases(vehicle, 200, seed=11)
+    x, u, p = random_cases(vehicle, 300, seed=11)
     ref = Plant(vehicle, backend="casadi")
     a, b = plant.outputs(x, u, p), ref.outputs(x, u, p)
-    for name in ("xdot", "f_B", "chamber_thrust_N", "torque_B_Nm"):
+    for name in ("xdot", "f_B", "chamber_thrust_N", "torque_B_Nm", "riser_tension_N",
+                 "foot_normal_N"):
         va, vb = getattr(a, name), getattr(b, name)
         assert np.all(np.abs(va - vb) <= EXPECTED["twin_rel_tol"] * (1 + np.abs(vb))), name
     sa, sb = plant.step(x, u, p, 0.01, substeps=2), ref.step(x, u, p, 0.01, substeps=2)
     assert np.all(np.abs(sa - sb) <= EXPECTED["twin_rel_tol"] * (1 + np.abs(sb)))
+    # the new terms were active: taut risers, slack risers, feet in the ground and above it
+    taut = a.riser_tension_N > 0
+    attached = u[:, layout.RISER_ATTACHED] == 1
+    assert taut.sum() >= 30 and (attached & ~taut).sum() >= 30
+    assert (a.foot_normal_N > 0).sum() >= 100 and (a.foot_normal_N == 0).sum() >= 100
+
+
+def test_detached_above_ground_is_the_free_flying_model(vehicle, plant):
+    """Riser detached, feet above the ground: the loads vanish and the lander's derivative is
+    that of the model without ground (``FREE_FLIGHT_P``), number for number; the canopy's does
+    not act on it."""
+    x, u, p = random_cases(vehicle, 200, seed=5)
+    x[:, 2] += 10.0
+    u[:, layout.RISER_ATTACHED] = 0.0
+    a = plant.outputs(x, u, p)
+    assert np.all(a.riser_tension_N == 0) and np.all(a.foot_normal_N == 0)
+    p_free = p.copy()
+    p_free[:, layout.GROUND_CONTACT] = 0.0
+    x_moved = x.copy()
+    x_moved[:, layout.R_CANOPY_L] += 100.0  # wherever the canopy is
+    b = plant.outputs(x_moved, u, p_free)
+    assert np.array_equal(a.xdot[:, :18], b.xdot[:, :18])
+    assert np.array_equal(a.f_B, b.f_B)
 
 
 def test_free_fall_matches_closed_form(vehicle, plant):
@@ -114,7 +148,7 @@ def test_hover_keeps_velocity(vehicle, plant):
 def test_torque_free_rotation_conserves_invariants(vehicle, plant):
     w0 = np.radians([[7.0, -5.0, 3.0], [2.0, 6.0, -7.0], [-20.0, 1.0, 4.0]])
     x0 = np.array([initial_state(vehicle, w_B_rad_s=w) for w in w0])
-    p = layout.nominal_parameters(3)
+    p = np.tile(layout.FREE_FLIGHT_P, (3, 1))  # 100 s of fall: through where the ground would be
     p[:, layout.INERTIA_SCALE] = (1.0, 1.0, 1.08)  # asymmetric: the gyroscopic term matters
     inertia = vehicle.inertia_B_kg_m2 * p[0, layout.INERTIA_SCALE]
 

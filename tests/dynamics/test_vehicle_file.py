@@ -65,6 +65,14 @@ def write_variant(tmp_path, edit):
         (lambda d: d["engine"].update(thrust_min_N=20000.0), "engine.thrust_min_N",
          "<= engine.thrust_max_N"),
         (lambda d: d["mars"].update(gravity_m_s2="3.7"), "mars.gravity_m_s2", "number"),
+        (lambda d: d["parachute"].update(attachment_B_m=[-1.0, 0.0, 0.0]),
+         "parachute.attachment_B_m", "+X_b side"),
+        (lambda d: d["parachute"].update(riser_stiffness_N_per_m=0.0),
+         "parachute.riser_stiffness_N_per_m", "> 0"),
+        (lambda d: d["legs"].update(foot_positions_B_m=[[-1.2, 1.5, 0.0]] * 3),
+         "legs.foot_positions_B_m", "4 rows"),
+        (lambda d: d["legs"].pop("friction_coefficient"), "legs.friction_coefficient",
+         "missing key"),
     ],
 )
 def test_bad_vehicle_file_exits_2_with_one_line(tmp_path, capsys, edit, key, rule):
