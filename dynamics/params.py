@@ -164,7 +164,8 @@ class LandingLegs:
     def __post_init__(self) -> None:
         if len(self.foot_positions_B_m) != 4:
             n = len(self.foot_positions_B_m)
-            raise ConfigError("legs.foot_positions_B_m", f"must have 4 rows (one foot each), got {n}")
+            raise ConfigError("legs.foot_positions_B_m",
+                              f"must have 4 rows (one per foot), got {n}")
 
 
 @dataclass(frozen=True)

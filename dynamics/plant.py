@@ -26,14 +26,23 @@ import numpy as np
 from . import layout as L
 from .frames import Q_LB_UPRIGHT, dcm_from_quat
 from .params import VehicleParams
+from .plant_loads import (
+    _ATTACH,
+    _FEET,
+    _LEG_K,
+    _M_C,
+    _free_over,
+    _legs,
+    _near_ground,
+    _riser,
+    contact_loads,
+)
 from .rigid_body import rigid_body_6dof, rk4_step_function
 
 # constant vector of the compiled twin
 _G, _VE, _VE_LTE, _PMIN, _TCD_SLOPE, _TCD_MIN, _TCD_MAX, _TCC_MAX = range(8)
 _TCC_SHIFT, _DRIVE_LAG, _RATE_MAX, _THRUST_LAG, _IXX, _IYY, _IZZ, _R_CH, _F_LTE = range(8, 17)
 _LTE_POS, _LTE_DIR = 17, 41
-_M_C, _RISER_L, _RISER_K, _RISER_C, _ATTACH = 65, 66, 67, 68, 69
-_LEG_K, _LEG_C, _MU, _V_EPS, _FOOT_REACH, _FEET = 72, 73, 74, 75, 76, 77
 _NC = 89
 
 
@@ -65,90 +74,49 @@ def _clip(v, lo, hi):
     return min(max(v, lo), hi)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _torque_of(ax, ay, az, flx, fly, flz, r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Body-axes torque about the CoM of the force (flx, fly, flz) in L at the body arm a."""
-    fbx = r00 * flx + r10 * fly + r20 * flz
-    fby = r01 * flx + r11 * fly + r21 * flz
-    fbz = r02 * flx + r12 * fly + r22 * flz
-    return ay * fbz - az * fby, az * fbx - ax * fbz, ax * fby - ay * fbx
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Position and velocity in L of the body point at arm (ax, ay, az) from the CoM."""
-    wx, wy, wz = x[10], x[11], x[12]
-    cx, cy, cz = wy * az - wz * ay, wz * ax - wx * az, wx * ay - wy * ax
-    return (x[0] + (r00 * ax + r01 * ay + r02 * az), x[1] + (r10 * ax + r11 * ay + r12 * az),
-            x[2] + (r20 * ax + r21 * ay + r22 * az), x[3] + (r00 * cx + r01 * cy + r02 * cz),
-            x[4] + (r10 * cx + r11 * cy + r12 * cz), x[5] + (r20 * cx + r21 * cy + r22 * cz))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Riser pull on the lander: (force in L (3), torque in B (3), tension)."""
-    if u[12] == 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    ax, ay, az = c[_ATTACH] - p[0], c[_ATTACH + 1] - p[1], c[_ATTACH + 2] - p[2]
-    px, py, pz, vx, vy, vz = _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21, r22)
-    dx, dy, dz = x[18] - px, x[19] - py, x[20] - pz
-    s = math.sqrt(dx * dx + dy * dy + dz * dz + 1e-18)
-    if s <= c[_RISER_L]:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    ex, ey, ez = dx / s, dy / s, dz / s
-    s_dot = ex * (x[21] - vx) + ey * (x[22] - vy) + ez * (x[23] - vz)
-    ten = u[12] * max(0.0, c[_RISER_K] * (s - c[_RISER_L]) + c[_RISER_C] * s_dot)
-    fx, fy, fz = ten * ex, ten * ey, ten * ez
-    tx, ty, tz = _torque_of(ax, ay, az, fx, fy, fz, r00, r01, r02, r10, r11, r12, r20, r21, r22)
-    return fx, fy, fz, tx, ty, tz, ten
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22, normal_out, store):
-    """Leg loads on the lander: (force in L (3), torque in B (3)); normals into ``normal_out``.
-
-    ``normal_out[0:4]`` receives the four normal forces when ``store`` is true.
-    """
-    fx = fy = fz = tx = ty = tz = 0.0
-    gx, gy = p[28], p[29]
-    inv = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
-    nx, ny, nz = -gx * inv, -gy * inv, inv
-    # R of an unnormalised q scales by |q|^2: no foot reaches further than this from the CoM
-    qq = x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9]
-    reach = (c[_FOOT_REACH] + math.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2])) * qq
-    if nx * x[0] + ny * x[1] + nz * x[2] > reach:  # every foot above the ground
-        return fx, fy, fz, tx, ty, tz
-    mu = c[_MU] * p[31]
-    eps2 = c[_V_EPS] * c[_V_EPS]
-    for i in range(4):
-        ax = c[_FEET + 3 * i] - p[0]
-        ay = c[_FEET + 3 * i + 1] - p[1]
-        az = c[_FEET + 3 * i + 2] - p[2]
-        px, py, pz, vx, vy, vz = _point(x, ax, ay, az, r00, r01, r02, r10, r11, r12, r20, r21,
-                                        r22)
-        depth = -(nx * px + ny * py + nz * pz)
-        if depth <= 0.0:
-            continue
-        v_n = nx * vx + ny * vy + nz * vz
-        normal = p[30] * max(0.0, c[_LEG_K] * depth - c[_LEG_C] * v_n)
-        if store:
-            normal_out[i] = normal
-        vtx, vty, vtz = vx - v_n * nx, vy - v_n * ny, vz - v_n * nz
-        slip = mu * normal / math.sqrt(vtx * vtx + vty * vty + vtz * vtz + eps2)
-        gfx, gfy, gfz = normal * nx - slip * vtx, normal * ny - slip * vty, normal * nz - slip * vtz
-        qx, qy, qz = _torque_of(ax, ay, az, gfx, gfy, gfz, r00, r01, r02, r10, r11, r12, r20,
-                                r21, r22)
-        fx += gfx
-        fy += gfy
-        fz += gfz
-        tx += qx
-        ty += qy
-        tz += qz
-    return fx, fy, fz, tx, ty, tz
-
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(x, u, p, c, xdot, aux):
     """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3]."""
+    riser = u[12] != 0.0
+    legs = p[30] != 0.0 and _near_ground(x, p, c)
+    if not (riser or legs):  # free flight: the loads are exactly zero
+        _rhs_free(x, u, p, c, xdot, aux)
+        return
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    rfx = rfy = rfz = rtx = rty = rtz = 0.0
+    if riser:
+        rfx, rfy, rfz, rtx, rty, rtz, _ = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20,
+                                                 r21, r22)
+    lfx = lfy = lfz = ltx = lty = ltz = 0.0
+    if legs:  # (xdot is not written by _legs)
+        lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
+                                             r22, xdot, False)
+    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
+              rtz + ltz, rfx, rfy, rfz)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_free(x, u, p, c, xdot, aux):
+    """:func:`_rhs` with the riser detached and every foot off the ground (no load terms)."""
+    _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz):
+    """Compute :func:`_rhs` given the external loads.
+
+    ``el``: force on the lander in L, ``et``: its torque in B, ``rf``: the riser's part of
+    ``el`` (whose reaction acts on the canopy).
+    """
     thrust = x[17]
     shift = _clip(thrust / (0.5 * c[_PMIN]), 0.0, 1.0) * c[_TCC_SHIFT]
     d13 = -shift * x[15]
@@ -196,14 +164,6 @@ def _rhs(x, u, p, c, xdot, aux):
     r20 = 2 * (q1 * q3 - q0 * q2)
     r21 = 2 * (q2 * q3 + q0 * q1)
     r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    # external loads: riser (force in L, torque in B) and legs (xdot is not written by _legs)
-    rfx, rfy, rfz, rtx, rty, rtz, _ = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20,
-                                             r21, r22)
-    lfx = lfy = lfz = ltx = lty = ltz = 0.0
-    if p[30] != 0.0:
-        lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
-                                             r22, xdot, False)
-    elx, ely, elz = rfx + lfx, rfy + lfy, rfz + lfz
     ebx = r00 * elx + r10 * ely + r20 * elz
     eby = r01 * elx + r11 * ely + r21 * elz
     ebz = r02 * elx + r12 * ely + r22 * elz
@@ -222,9 +182,9 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[7] = (q0 * wx + q2 * wz - q3 * wy) / 2
     xdot[8] = (q0 * wy - q1 * wz + q3 * wx) / 2
     xdot[9] = (q0 * wz + q1 * wy - q2 * wx) / 2
-    xdot[10] = (tx + (rtx + ltx) - (wy * izz * wz - wz * iyy * wy)) / ixx
-    xdot[11] = (ty + (rty + lty) - (wz * ixx * wx - wx * izz * wz)) / iyy
-    xdot[12] = (tz + (rtz + ltz) - (wx * iyy * wy - wy * ixx * wx)) / izz
+    xdot[10] = (tx + etx - (wy * izz * wz - wz * iyy * wy)) / ixx
+    xdot[11] = (ty + ety - (wz * ixx * wx - wx * izz * wz)) / iyy
+    xdot[12] = (tz + etz - (wx * iyy * wy - wy * ixx * wx)) / izz
     xdot[13] = -((p1 + p2 + p3 + p4) / (c[_VE] * p[4]) + lte_flow / c[_VE_LTE])
     rate = c[_RATE_MAX]
     cmd = _clip(u[0], c[_TCD_MIN], c[_TCD_MAX])
@@ -237,7 +197,7 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[17] = (thrust_cmd - thrust) / (c[_THRUST_LAG] * p[23])
     # canopy: riser pull (the reaction of the lander's), quadratic drag against the wind, gravity
     vrx, vry, vrz = x[21] - p[25], x[22] - p[26], x[23] - p[27]
-    drag = p[24] * math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
+    drag = 0.0 if p[24] == 0.0 else p[24] * math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
     m_c = c[_M_C]
     xdot[18], xdot[19], xdot[20] = x[21], x[22], x[23]
     xdot[21] = (-rfx - drag * vrx) / m_c
@@ -252,29 +212,6 @@ def _rhs(x, u, p, c, xdot, aux):
 def _derivative_batch(x, u, p, c, xdot, aux):
     for i in range(x.shape[0]):
         _rhs(x[i], u[i], p[i], c, xdot[i], aux[i])
-
-
-@numba.njit(cache=True, error_model="numpy")
-def contact_loads(x, u, p, c, out):
-    """Riser tension [N] into ``out[0]`` and the four feet's normal forces [N] into ``out[1:5]``.
-
-    One case; the same terms as :func:`_rhs` (the closed loop reads them for its touch and
-    separation logic).
-    """
-    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r01 = 2 * (q1 * q2 - q0 * q3)
-    r02 = 2 * (q1 * q3 + q0 * q2)
-    r10 = 2 * (q1 * q2 + q0 * q3)
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r12 = 2 * (q2 * q3 - q0 * q1)
-    r20 = 2 * (q1 * q3 - q0 * q2)
-    r21 = 2 * (q2 * q3 + q0 * q1)
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    out[:5] = 0.0
-    out[0] = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)[6]
-    if p[30] != 0.0:
-        _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22, out[1:5], True)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -306,6 +243,9 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
     nx = xi.shape[0]
     h = dt / substeps
     for _ in range(substeps):
+        if _free_over(xi, u, p, c, h):
+            _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux)
+            continue
         _rhs(xi, u, p, c, k1, aux)
         for k in range(nx):
             z[k] = xi[k] + h / 2 * k1[k]
@@ -318,6 +258,24 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
         _rhs(z, u, p, c, k4, aux)
         for k in range(nx):
             xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux):
+    """One RK4 step of ``h`` in place with :func:`_rhs_free` (no load terms)."""
+    nx = xi.shape[0]
+    _rhs_free(xi, u, p, c, k1, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k1[k]
+    _rhs_free(z, u, p, c, k2, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k2[k]
+    _rhs_free(z, u, p, c, k3, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h * k3[k]
+    _rhs_free(z, u, p, c, k4, aux)
+    for k in range(nx):
+        xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
 
 
 @dataclass(frozen=True)
