@@ -29,6 +29,7 @@ def steps_per_s(plant, n, steps, repeats=5, dt=0.005, case="free"):
     elif case == "contact":  # standing on four feet, engine off
         x = np.tile(initial_state(v, r_L_m=(0, 0, 1.18), v_L_m_s=(0, 0, 0)), (n, 1))
         u[:] = 0.0
+        p = layout.with_ground(p)
     plant.step(x, u, p, dt)  # compile / warm
     rates = []
     for _ in range(repeats):

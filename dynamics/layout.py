@@ -51,7 +51,7 @@ THRUST_LAG_SCALE = 23            # [-] factor on the thrust lag
 PARACHUTE_DRAG_KG_PER_M = 24     # [kg/m] canopy drag k, F = -k |v_rel| v_rel (k = m g / v^2)
 WIND_L = slice(25, 28)           # [m/s] wind velocity in L (the canopy's drag is relative to it)
 GROUND_GRADIENT = slice(28, 30)  # [-] (gx, gy): the ground is z_L = gx x_L + gy y_L
-GROUND_CONTACT = 30              # [-] 1: the legs meet the ground plane; 0: no ground (free flight)
+GROUND_CONTACT = 30              # [-] 1: the legs meet the ground plane; 0: no ground (nominal)
 FRICTION_SCALE = 31              # [-] factor on the legs' friction coefficient
 NP = 32
 
@@ -60,13 +60,22 @@ NOMINAL_P[CM_OFFSET_B] = 0.0
 NOMINAL_P[PARACHUTE_DRAG_KG_PER_M] = 0.0
 NOMINAL_P[WIND_L] = 0.0
 NOMINAL_P[GROUND_GRADIENT] = 0.0
+NOMINAL_P[GROUND_CONTACT] = 0.0
 NOMINAL_P.setflags(write=False)
-"""Nominal dispersions: riser detached (an input), no wind, no drag, flat ground with contact."""
+"""Nominal dispersions: no wind, no canopy drag, flat ground, and no ground contact: the model of
+the optimiser and of every flight that ends at the first touch (its flight may run below z_L = 0).
+A flight that runs on to rest sets ``p[GROUND_CONTACT] = 1`` (:func:`with_ground`)."""
 
-FREE_FLIGHT_P = NOMINAL_P.copy()
-FREE_FLIGHT_P[GROUND_CONTACT] = 0.0
-FREE_FLIGHT_P.setflags(write=False)
-"""Nominal dispersions without the ground: the optimiser's model, whose flight ends at z_L = 0."""
+
+def with_ground(p: np.ndarray, gradient=(0.0, 0.0)) -> np.ndarray:
+    """Return a copy of ``p`` (..., NP) with the legs against the ground of ``gradient`` (gx, gy).
+
+    The ground is ``z_L = gx x_L + gy y_L`` (:attr:`dynamics.terrain.Terrain.gradient_L`).
+    """
+    out = np.array(p, dtype=float)
+    out[..., GROUND_CONTACT] = 1.0
+    out[..., GROUND_GRADIENT] = gradient
+    return out
 
 
 def nominal_parameters(n: int = 1) -> np.ndarray:

@@ -94,7 +94,7 @@ def run_checks(vehicle: VehicleParams, plant: Plant | None = None) -> list[Check
 
     # torque-free rotation: |q|, angular momentum and energy conserved
     x0 = initial_state(vehicle, w_B_rad_s=np.radians([7.0, -5.0, 3.0]))
-    pp = layout.FREE_FLIGHT_P.copy()  # 20 s of fall from 1000 m: through where the ground is
+    pp = p.copy()
     pp[layout.INERTIA_SCALE] = (1.0, 1.0, 1.08)  # break the axial symmetry: a real test of J w
     x = _burn(plant, x0, np.zeros(layout.NU), pp, 20.0)
     inertia = vehicle.inertia_B_kg_m2 * pp[layout.INERTIA_SCALE]

@@ -84,7 +84,7 @@ class Ipopt6Dof:
         X = ca.reshape(w[1:1 + nX], nx, n + 1) * ca.repmat(ca.DM(xs), 1, n + 1)
         Uf = ca.reshape(w[1 + nX:], nu, n) * ca.repmat(ca.DM(us), 1, n)
         dt = tf / n
-        p = ca.DM(layout.FREE_FLIGHT_P)
+        p = ca.DM(layout.NOMINAL_P)
         g, lbg, ubg = [], [], []
 
         def add(expr, lb, ub):

@@ -62,7 +62,7 @@ def resimulate(problem: DescentProblem, ref: ReferenceSolution, refine: int = 4
         x = ref.states[0].copy()
         out = [x]
         for u in full_input(ref.controls):
-            x = plant.step(x, u, layout.FREE_FLIGHT_P, dt, sub)[0]
+            x = plant.step(x, u, layout.NOMINAL_P, dt, sub)[0]
             out.append(x)
         states = np.array(out)
         rs, vs, ms = layout.R_L, layout.V_L, layout.MASS

@@ -62,8 +62,7 @@ def fly(plant, x, p, t_s, dt=DT, record=None):
 
 def slope_p(alpha_rad, friction_scale=1.0):
     """Ground rising along +X_l at ``alpha_rad``."""
-    p = layout.NOMINAL_P.copy()
-    p[layout.GROUND_GRADIENT] = (math.tan(alpha_rad), 0.0)
+    p = layout.with_ground(layout.NOMINAL_P, (math.tan(alpha_rad), 0.0))
     p[layout.FRICTION_SCALE] = friction_scale
     return p
 
@@ -159,7 +158,7 @@ def test_coefficient_of_restitution_of_one_bounce(vehicle):
     legs, m = veh.legs, veh.mass.wet_mass_kg
     zeta = 4 * legs.damping_N_s_per_m / (2 * math.sqrt(4 * legs.stiffness_N_per_m * m))
     x0 = initial_state(veh, r_L_m=(0, 0, 1.2 + 1e-3), v_L_m_s=(0, 0, -1.0))
-    x, _ = fly(plant, x0, layout.NOMINAL_P, 1.0, dt=0.0005)
+    x, _ = fly(plant, x0, layout.with_ground(layout.NOMINAL_P), 1.0, dt=0.0005)
     e = math.exp(-2 * zeta * math.acos(zeta) / math.sqrt(1 - zeta**2))
     assert x[5] == pytest.approx(e, rel=EXPECTED["restitution_rel_tol"])
     assert x[5] > math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)) * 1.2  # not the classic
@@ -193,7 +192,7 @@ def _tip_case(vehicle, plant, v_h):
     feet_l = np.asarray(vehicle.legs.foot_positions_B_m) @ np.array(dcm_from_quat(q)).T
     x0 = initial_state(vehicle, r_L_m=(0, 0, 0.01 - feet_l[:, 2].min()),
                        v_L_m_s=(v_h, 0, -EXPECTED["tip_vertical_m_s"]), q_LB=q)
-    x, _ = fly(plant, x0, layout.NOMINAL_P, 8.0)
+    x, _ = fly(plant, x0, layout.with_ground(layout.NOMINAL_P), 8.0)
     return math.degrees(tilt_rad(x[layout.Q_LB])), float(np.linalg.norm(x[layout.V_L]))
 
 
@@ -237,3 +236,11 @@ def test_landing_at_the_paper_limits_on_the_steepest_slope_comes_to_rest(vehicle
     assert math.degrees(tilt_rad(x[layout.Q_LB])) == pytest.approx(
         math.degrees(resting_tilt_rad(veh, alpha)), abs=0.05)
     assert np.linalg.norm(x[layout.W_B]) < 1e-4
+
+
+def test_nominal_parameters_have_no_ground(vehicle, plant):
+    """Flights that end at the first touch run on the nominal model: no ground, today's numbers."""
+    x = initial_state(vehicle, r_L_m=(0, 0, 0.5), v_L_m_s=(0, 0, -2.0))
+    assert plant.outputs(x, np.zeros(layout.NU), layout.NOMINAL_P).foot_normal_N.max() == 0
+    normals = plant.outputs(x, np.zeros(layout.NU), layout.with_ground(layout.NOMINAL_P))
+    assert normals.foot_normal_N.min() > 0

@@ -55,7 +55,7 @@ def attached():
 
 def descent_p(vehicle, speed_m_s, lander_mass_kg):
     """No ground; canopy drag for a steady descent at ``speed_m_s``: k = M g / v^2."""
-    p = layout.FREE_FLIGHT_P.copy()
+    p = layout.NOMINAL_P.copy()
     total = vehicle.parachute.canopy_mass_kg + lander_mass_kg
     p[layout.PARACHUTE_DRAG_KG_PER_M] = total * vehicle.mars.gravity_m_s2 / speed_m_s**2
     return p
@@ -166,7 +166,7 @@ def test_energy_conserved_without_drag_and_damping(vehicle):
                           w_B_rad_s=(0.05, 0.1, -0.12))
         x[layout.V_CANOPY_L] += (10.0, 0.0, 0.05)  # orbit, and a bounce of the riser
         x[20] -= m * g / ch.riser_stiffness_N_per_m - 0.002  # 2 mm of stretch
-        _, e = fly(plant, x, attached(), layout.FREE_FLIGHT_P, 20.0, 0.002, energy)
+        _, e = fly(plant, x, attached(), layout.NOMINAL_P, 20.0, 0.002, energy)
         orbit = 0.5 * ch.canopy_mass_kg * 10.0**2
         return (e - energy(x)) / orbit
 

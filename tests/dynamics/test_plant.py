@@ -69,6 +69,7 @@ def random_cases(vehicle, n, seed):
     p[:, layout.PARACHUTE_DRAG_KG_PER_M] = rng.uniform(0, 5, n)
     p[:, layout.WIND_L] = rng.normal(0, 5, (n, 3))
     p[:, layout.GROUND_GRADIENT] = rng.uniform(-0.27, 0.27, (n, 2))  # slopes to 15 deg and more
+    p[:, layout.GROUND_CONTACT] = 1.0
     return x, u, p
 
 
@@ -91,11 +92,12 @@ def test_twin_equals_symbolic_model(vehicle, plant):
 
 def test_detached_above_ground_is_the_free_flying_model(vehicle, plant):
     """Riser detached, feet above the ground: the loads vanish and the lander's derivative is
-    that of the model without ground (``FREE_FLIGHT_P``), number for number; the canopy's does
+    that of the model without ground (``GROUND_CONTACT`` 0), number for number; the canopy's does
     not act on it."""
     x, u, p = random_cases(vehicle, 200, seed=5)
     x[:, 2] += 10.0
     u[:, layout.RISER_ATTACHED] = 0.0
+    p[:, layout.GROUND_CONTACT] = 1.0
     a = plant.outputs(x, u, p)
     assert np.all(a.riser_tension_N == 0) and np.all(a.foot_normal_N == 0)
     p_free = p.copy()
@@ -148,7 +150,7 @@ def test_hover_keeps_velocity(vehicle, plant):
 def test_torque_free_rotation_conserves_invariants(vehicle, plant):
     w0 = np.radians([[7.0, -5.0, 3.0], [2.0, 6.0, -7.0], [-20.0, 1.0, 4.0]])
     x0 = np.array([initial_state(vehicle, w_B_rad_s=w) for w in w0])
-    p = np.tile(layout.FREE_FLIGHT_P, (3, 1))  # 100 s of fall: through where the ground would be
+    p = layout.nominal_parameters(3)
     p[:, layout.INERTIA_SCALE] = (1.0, 1.0, 1.08)  # asymmetric: the gyroscopic term matters
     inertia = vehicle.inertia_B_kg_m2 * p[0, layout.INERTIA_SCALE]
 
