@@ -36,7 +36,7 @@ EXPECTED = {
     "tip_tilt_deg": 30.0,
     "tip_vertical_m_s": 2.0,
 }
-DT = 0.001  # contact steps: RK4 is stable for mu N / v_eps below ~2.8 / dt
+DT = 0.001  # contact steps (the loop's 5 ms RK4 steps give the same rest and tip-over outcomes)
 
 
 @pytest.fixture(scope="module")
