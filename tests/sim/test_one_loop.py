@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from marsbrake.dynamics import layout
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import FIELDS, index, pack_gains
 from marsbrake.gnc.telemetry import T_FIXES, T_REJECTED, T_SINGLE, T_STOP, T_TCD, T_TCC1
@@ -95,7 +96,7 @@ def test_fly_api_is_the_packed_flight(compiled):
     """:func:`sim.flight.fly` flies what :func:`fly_packed` flies (same noise seed)."""
     assert np.array_equal(compiled["fly-api/telemetry"], compiled["paper-worst/telemetry"],
                           equal_nan=True)
-    assert np.array_equal(compiled["fly-api/x"], compiled["paper-worst/truth"][:, :18])
+    assert np.array_equal(compiled["fly-api/x"], compiled["paper-worst/truth"][:, :layout.NX])
     assert compiled["fly-api/telemetry"][:, T_TCD].size == compiled["fly-api/t_s"].size
 
 
@@ -111,7 +112,7 @@ def test_not_recording_gives_the_same_landing():
     b = flight.fly(scenario, record=False)
     assert np.array_equal(a.x_final, b.x_final)
     assert np.array_equal(a.telemetry.array()[-1], b.telemetry.array()[0], equal_nan=True)
-    assert len(b.telemetry) == 1 and b.x.shape == (0, 18)
+    assert len(b.telemetry) == 1 and b.x.shape == (0, layout.NX)
 
 
 def test_gain_packing_follows_the_dataclass():
