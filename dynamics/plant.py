@@ -9,13 +9,14 @@ Two backends compute the same thing:
   ``tests/dynamics/test_plant.py`` proves the twin equal to the symbolic model to 1e-9 on random
   states, inputs and dispersions.
 
-Arrays are batched on the first axis: ``x`` (n, 18), ``u`` (n, 12), ``p`` (n, 24); n = 1 is a
+Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 32); n = 1 is a
 single landing. Integration is RK4 with ``u`` and ``p`` held over the step (zero-order hold, as
 the onboard computer issues its commands once per control cycle).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -23,15 +24,26 @@ import numba
 import numpy as np
 
 from . import layout as L
-from .frames import Q_LB_UPRIGHT
+from .frames import Q_LB_UPRIGHT, dcm_from_quat
 from .params import VehicleParams
+from .plant_loads import (
+    _ATTACH,
+    _FEET,
+    _LEG_K,
+    _M_C,
+    _free_over,
+    _legs,
+    _near_ground,
+    _riser,
+    contact_loads,
+)
 from .rigid_body import rigid_body_6dof, rk4_step_function
 
 # constant vector of the compiled twin
 _G, _VE, _VE_LTE, _PMIN, _TCD_SLOPE, _TCD_MIN, _TCD_MAX, _TCC_MAX = range(8)
 _TCC_SHIFT, _DRIVE_LAG, _RATE_MAX, _THRUST_LAG, _IXX, _IYY, _IZZ, _R_CH, _F_LTE = range(8, 17)
 _LTE_POS, _LTE_DIR = 17, 41
-_NC = 65
+_NC = 89
 
 
 def pack_constants(vehicle: VehicleParams) -> np.ndarray:
@@ -45,7 +57,15 @@ def pack_constants(vehicle: VehicleParams) -> np.ndarray:
         e.thrust_lag_s, *vehicle.inertia_B_kg_m2, e.chamber_radius_m, lte.thrust_N,
     ]
     c[_LTE_POS:_LTE_DIR] = np.ravel(lte.positions_B_m)
-    c[_LTE_DIR:] = np.ravel(lte.directions_B)
+    c[_LTE_DIR:_M_C] = np.ravel(lte.directions_B)
+    ch, legs = vehicle.parachute, vehicle.legs
+    c[_M_C:_ATTACH] = (ch.canopy_mass_kg, ch.riser_length_m, ch.riser_stiffness_N_per_m,
+                       ch.riser_damping_N_s_per_m)
+    c[_ATTACH:_LEG_K] = ch.attachment_B_m
+    feet = np.asarray(legs.foot_positions_B_m, dtype=float)
+    c[_LEG_K:_FEET] = (legs.stiffness_N_per_m, legs.damping_N_s_per_m, legs.friction_coefficient,
+                       legs.friction_speed_m_s, np.linalg.norm(feet, axis=1).max())
+    c[_FEET:] = np.ravel(feet)
     return c
 
 
@@ -57,6 +77,46 @@ def _clip(v, lo, hi):
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(x, u, p, c, xdot, aux):
     """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3]."""
+    riser = u[12] != 0.0
+    legs = p[30] != 0.0 and _near_ground(x, p, c)
+    if not (riser or legs):  # free flight: the loads are exactly zero
+        _rhs_free(x, u, p, c, xdot, aux)
+        return
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    rfx = rfy = rfz = rtx = rty = rtz = 0.0
+    if riser:
+        rfx, rfy, rfz, rtx, rty, rtz, _ = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20,
+                                                 r21, r22)
+    lfx = lfy = lfz = ltx = lty = ltz = 0.0
+    if legs:  # (xdot is not written by _legs)
+        lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
+                                             r22, xdot, False)
+    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
+              rtz + ltz, rfx, rfy, rfz)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_free(x, u, p, c, xdot, aux):
+    """:func:`_rhs` with the riser detached and every foot off the ground (no load terms)."""
+    _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz):
+    """Compute :func:`_rhs` given the external loads.
+
+    ``el``: force on the lander in L, ``et``: its torque in B, ``rf``: the riser's part of
+    ``el`` (whose reaction acts on the canopy).
+    """
     thrust = x[17]
     shift = _clip(thrust / (0.5 * c[_PMIN]), 0.0, 1.0) * c[_TCC_SHIFT]
     d13 = -shift * x[15]
@@ -92,15 +152,25 @@ def _rhs(x, u, p, c, xdot, aux):
         tz += ax * gy - ay * gx
         lte_flow += fj
     m = x[13]
-    fbx, fby, fbz = fx / m, fy / m, fz / m
     q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    ax_l = ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * fbx + 2 * (q1 * q2 - q0 * q3) * fby
-            + 2 * (q1 * q3 + q0 * q2) * fbz)
-    ay_l = (2 * (q1 * q2 + q0 * q3) * fbx + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * fby
-            + 2 * (q2 * q3 - q0 * q1) * fbz)
-    az_l = (2 * (q1 * q3 - q0 * q2) * fbx + 2 * (q2 * q3 + q0 * q1) * fby
-            + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * fbz)
     wx, wy, wz = x[10], x[11], x[12]
+    # R_LB, the same unnormalised formula as frames.dcm_from_quat
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    ebx = r00 * elx + r10 * ely + r20 * elz
+    eby = r01 * elx + r11 * ely + r21 * elz
+    ebz = r02 * elx + r12 * ely + r22 * elz
+    fbx, fby, fbz = (fx + ebx) / m, (fy + eby) / m, (fz + ebz) / m
+    ax_l = r00 * fbx + r01 * fby + r02 * fbz
+    ay_l = r10 * fbx + r11 * fby + r12 * fbz
+    az_l = r20 * fbx + r21 * fby + r22 * fbz
     ixx, iyy, izz = c[_IXX] * p[17], c[_IYY] * p[18], c[_IZZ] * p[19]
     xdot[0] = x[3]
     xdot[1] = x[4]
@@ -112,9 +182,9 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[7] = (q0 * wx + q2 * wz - q3 * wy) / 2
     xdot[8] = (q0 * wy - q1 * wz + q3 * wx) / 2
     xdot[9] = (q0 * wz + q1 * wy - q2 * wx) / 2
-    xdot[10] = (tx - (wy * izz * wz - wz * iyy * wy)) / ixx
-    xdot[11] = (ty - (wz * ixx * wx - wx * izz * wz)) / iyy
-    xdot[12] = (tz - (wx * iyy * wy - wy * ixx * wx)) / izz
+    xdot[10] = (tx + etx - (wy * izz * wz - wz * iyy * wy)) / ixx
+    xdot[11] = (ty + ety - (wz * ixx * wx - wx * izz * wz)) / iyy
+    xdot[12] = (tz + etz - (wx * iyy * wy - wy * ixx * wx)) / izz
     xdot[13] = -((p1 + p2 + p3 + p4) / (c[_VE] * p[4]) + lte_flow / c[_VE_LTE])
     rate = c[_RATE_MAX]
     cmd = _clip(u[0], c[_TCD_MIN], c[_TCD_MAX])
@@ -125,6 +195,14 @@ def _rhs(x, u, p, c, xdot, aux):
     xdot[16] = _clip((cmd - x[16]) / (c[_DRIVE_LAG] * p[22]), -rate, rate)
     thrust_cmd = u[3] * p[3] * (c[_PMIN] + c[_TCD_SLOPE] * (x[14] - c[_TCD_MIN]))
     xdot[17] = (thrust_cmd - thrust) / (c[_THRUST_LAG] * p[23])
+    # canopy: riser pull (the reaction of the lander's), quadratic drag against the wind, gravity
+    vrx, vry, vrz = x[21] - p[25], x[22] - p[26], x[23] - p[27]
+    drag = 0.0 if p[24] == 0.0 else p[24] * math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
+    m_c = c[_M_C]
+    xdot[18], xdot[19], xdot[20] = x[21], x[22], x[23]
+    xdot[21] = (-rfx - drag * vrx) / m_c
+    xdot[22] = (-rfy - drag * vry) / m_c
+    xdot[23] = (-rfz - drag * vrz) / m_c - c[_G]
     aux[0], aux[1], aux[2] = fbx, fby, fbz
     aux[3], aux[4], aux[5], aux[6] = p1, p2, p3, p4
     aux[7], aux[8], aux[9] = tx, ty, tz
@@ -134,6 +212,12 @@ def _rhs(x, u, p, c, xdot, aux):
 def _derivative_batch(x, u, p, c, xdot, aux):
     for i in range(x.shape[0]):
         _rhs(x[i], u[i], p[i], c, xdot[i], aux[i])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _loads_batch(x, u, p, c, out):
+    for i in range(x.shape[0]):
+        contact_loads(x[i], u[i], p[i], c, out[i])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -154,11 +238,14 @@ def _rk4_batch(x, u, p, c, dt, substeps, out):
 def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
     """Advance one case ``xi`` in place by ``dt`` in ``substeps`` RK4 steps (scratch given).
 
-    The closed loop's compiled twin (``sim.fast_loop``) calls it with its own scratch arrays.
+    The closed loop's compiled twin (``sim.flight``) calls it with its own scratch arrays.
     """
     nx = xi.shape[0]
     h = dt / substeps
     for _ in range(substeps):
+        if _free_over(xi, u, p, c, h):
+            _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux)
+            continue
         _rhs(xi, u, p, c, k1, aux)
         for k in range(nx):
             z[k] = xi[k] + h / 2 * k1[k]
@@ -173,18 +260,40 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
             xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux):
+    """One RK4 step of ``h`` in place with :func:`_rhs_free` (no load terms)."""
+    nx = xi.shape[0]
+    _rhs_free(xi, u, p, c, k1, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k1[k]
+    _rhs_free(z, u, p, c, k2, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k2[k]
+    _rhs_free(z, u, p, c, k3, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h * k3[k]
+    _rhs_free(z, u, p, c, k4, aux)
+    for k in range(nx):
+        xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
+
+
 @dataclass(frozen=True)
 class PlantOutputs:
     """Derivative and actuator outputs of a batch of cases (first axis: case)."""
 
     xdot: np.ndarray
-    """(n, 18) state derivative."""
+    """(n, 24) state derivative."""
     f_B: np.ndarray
     """[m/s^2] (n, 3) specific force in body axes (what the accelerometers measure)."""
     chamber_thrust_N: np.ndarray
     """[N] (n, 4) thrust of chambers 1..4."""
     torque_B_Nm: np.ndarray
     """[N m] (n, 3) actuator torque about the centre of mass, body axes."""
+    riser_tension_N: np.ndarray
+    """[N] (n,) parachute riser tension (0 when detached or slack)."""
+    foot_normal_N: np.ndarray
+    """[N] (n, 4) normal ground force on feet 1..4 (0 off the ground)."""
 
 
 class Plant:
@@ -226,15 +335,19 @@ class Plant:
         n = x.shape[0]
         if self.backend == "casadi":
             res = self.function.map(n)(x.T, u.T, p.T)
-            xdot, f_B, ch, tq = (np.asarray(r).T for r in res)
-            return PlantOutputs(xdot, f_B, ch, tq)
+            xdot, f_B, ch, tq, ten, nf = (np.asarray(r).T for r in res)
+            return PlantOutputs(xdot, f_B, ch, tq, ten[:, 0], nf)
         xdot = np.empty((n, L.NX))
         aux = np.empty((n, 10))
-        _derivative_batch(np.ascontiguousarray(x), u, p, self.constants, xdot, aux)
-        return PlantOutputs(xdot, aux[:, 0:3], aux[:, 3:7], aux[:, 7:10])
+        loads = np.empty((n, 5))
+        x = np.ascontiguousarray(x)
+        _derivative_batch(x, u, p, self.constants, xdot, aux)
+        _loads_batch(x, u, p, self.constants, loads)
+        return PlantOutputs(xdot, aux[:, 0:3], aux[:, 3:7], aux[:, 7:10], loads[:, 0],
+                            loads[:, 1:5])
 
     def step(self, x, u, p=L.NOMINAL_P, dt: float = 0.005, substeps: int = 1) -> np.ndarray:
-        """Advance a batch by ``dt`` seconds with ``substeps`` RK4 steps; returns (n, 18)."""
+        """Advance a batch by ``dt`` seconds with ``substeps`` RK4 steps; returns (n, 24)."""
         x, u, p = self._batch(x, u, p)
         n = x.shape[0]
         if self.backend == "casadi":
@@ -255,7 +368,11 @@ def initial_state(
     mass_kg: float | None = None,
     thrust_N: float = 0.0,
 ) -> np.ndarray:
-    """Return an 18-vector state; drives at the thrust's TCD angle, TCC at zero, upright default."""
+    """Return a state; drives at the thrust's TCD angle, TCC at zero, upright default.
+
+    The canopy hangs above the riser attachment (:func:`hang_canopy`), whether or not the riser
+    is attached (its input decides).
+    """
     x = np.zeros(L.NX)
     x[L.R_L] = r_L_m
     x[L.V_L] = v_L_m_s
@@ -264,4 +381,32 @@ def initial_state(
     x[L.MASS] = vehicle.mass.wet_mass_kg if mass_kg is None else mass_kg
     x[L.TCD] = vehicle.engine.tcd_angle_for_thrust(max(thrust_N, vehicle.engine.thrust_min_N))
     x[L.THRUST] = thrust_N
+    return hang_canopy(vehicle, x)
+
+
+def hang_canopy(vehicle: VehicleParams, x, tension_N: float | None = None,
+                cm_offset_B_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Return ``x`` with the canopy straight above the riser attachment, at the lander's velocity.
+
+    Parameters
+    ----------
+    vehicle
+        The lander.
+    x
+        [-] state; its canopy entries are replaced (a copy is returned).
+    tension_N
+        [N] riser tension that sets the stretch; default the lander's weight ``m g`` (a steady
+        descent with the engine off).
+    cm_offset_B_m
+        [m] the case's centre-of-mass offset (``p[CM_OFFSET_B]``).
+    """
+    x = np.array(x, dtype=float)
+    ch = vehicle.parachute
+    if tension_N is None:
+        tension_N = x[L.MASS] * vehicle.mars.gravity_m_s2
+    r = np.array(dcm_from_quat(x[L.Q_LB]))
+    arm = np.asarray(ch.attachment_B_m) - np.asarray(cm_offset_B_m, dtype=float)
+    length = ch.riser_length_m + max(tension_N, 0.0) / ch.riser_stiffness_N_per_m
+    x[L.R_CANOPY_L] = x[L.R_L] + r @ arm + np.array([0.0, 0.0, length])
+    x[L.V_CANOPY_L] = x[L.V_L] + r @ np.cross(x[L.W_B], arm)
     return x

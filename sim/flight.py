@@ -40,7 +40,7 @@ from marsbrake.dynamics.sensors import (
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.gnc.gains_array import LAYOUT_ID
-from marsbrake.gnc.guidance import U_MODE_T
+from marsbrake.gnc.guidance import U_IP, U_MODE_T
 from marsbrake.gnc.navigation import N_H, N_V, NavigationConfig
 from marsbrake.gnc.onboard import (
     M_ENGINE_ON,
@@ -54,10 +54,11 @@ from marsbrake.gnc.onboard import (
     OnboardState,
     new_onboard,
     onboard_cycle,
+    telemetry_row,
 )
 from marsbrake.gnc.telemetry import T_SIZE, Telemetry
 
-from .faults import FaultDraw
+from .campaign.faults import FaultDraw
 from .jit_cache import guard as guard_kernel_cache
 from .noise import CONTROL_CYCLE_S, SensorNoise, max_cycles, poll_period_cycles
 from .report import NonFiniteStateError, TouchdownReport, make_report
@@ -72,8 +73,10 @@ P_GX, P_GY, P_NORMAL, P_TRIGGER = 15, 16, 17, 20
 P_SIZE = 21
 # results
 R_STATUS, R_CAUSE, R_T, R_T_SEP, R_MAX_TILT, R_MAX_DP, R_SEPARATED, R_N = 0, 1, 2, 3, 4, 5, 6, 7
-R_X, R_X_SEP, R_MODE_T, R_NAV = 8, 26, 44, 56
-R_SIZE = 60
+R_MODE_T, R_MODE_MASS, R_NAV = 8, 20, 32  # 12 mode times, 12 mode masses, h and v_L (4)
+R_X = R_NAV + 4
+R_X_SEP = R_X + layout.NX
+R_SIZE = R_X_SEP + layout.NX
 CAUSES = ("", "fuel-exhausted", "timeout")
 STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
 NOISE_CYCLES = 4500
@@ -218,8 +221,8 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     p
         (24,) plant dispersion parameters (default nominal, with the scenario's CoM offset).
     faults
-        Injected faults (:class:`sim.faults.FaultDraw`; an LTE stuck closed or a weak chamber
-        must also be in ``p``, see :func:`sim.case.plant_parameters`).
+        Injected faults (:class:`sim.campaign.faults.FaultDraw`; an LTE stuck closed or a weak chamber
+        must also be in ``p``, see :func:`sim.campaign.case.plant_parameters`).
     rng
         Random generator of the sensor noise (default: seeded 0, reproducible); its draws are
         made up front (:class:`sim.noise.SensorNoise`).
@@ -260,7 +263,8 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     t_sep = float(r[R_T_SEP]) if separated else math.nan
     modes = {ip: float(r[R_MODE_T + ip]) for ip in range(12)
              if not math.isnan(r[R_MODE_T + ip])}
-    report = make_report(scenario, x, x_sep, float(r[R_T]), t_sep, modes,
+    mode_mass = {ip: float(r[R_MODE_MASS + ip]) for ip in modes}
+    report = make_report(scenario, x, x_sep, float(r[R_T]), t_sep, modes, mode_mass,
                          float(r[R_MAX_TILT]), float(r[R_MAX_DP]), CAUSES[int(r[R_CAUSE])],
                          time.perf_counter() - wall0, float(k.x0[layout.MASS]))
     t_rows = (np.arange(1, len(rec_truth) + 1) * CONTROL_CYCLE_S
@@ -306,7 +310,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
     xb = np.empty((1, nx))
     xb[0] = x0
     xn = np.empty((1, nx))
-    u = np.zeros((1, 12))
+    u = np.zeros((1, layout.NU))
     xdot, aux = np.empty(nx), np.zeros(10)
     k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
                                  np.empty(nx), np.empty(10))
@@ -329,7 +333,9 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
     max_tilt = max_dp = 0.0
     beam, n_polls, cause, t = 0, 0, 0, 0.0
     done = False
-    n_flown = 0
+    n_flown, last_ip = 0, -1.0
+    mode_mass = out[R_MODE_MASS:R_MODE_MASS + 12]
+    mode_mass[:] = math.nan
     for cycle in range(n_cycles):
         if (cycle + 1 >= imu_noise.shape[0] or n_polls >= dvdm_noise.shape[0]
                 or (record and cycle >= rec_tm.shape[0])):
@@ -361,7 +367,12 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             if _in(chatter[j, 1], t_rel, chatter[j, 2]):
                 touch[2 * int(chatter[j, 0])] = 1.0
         onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
-                      s_vel, s_valid, touch, dt, cmd, tm)
+                      s_vel, s_valid, touch, dt, cmd)
+        if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
+            last_ip = us[U_IP]
+            for m in range(12):
+                if math.isnan(mode_mass[m]) and not math.isnan(us[U_MODE_T + m]):
+                    mode_mass[m] = x[13]
 
         if cmd[M_SEPARATE] != 0.0 and not separated:
             separated, t_sep = True, t
@@ -391,6 +402,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             if not math.isfinite(y[i]):
                 finite = False
         if not finite:
+            telemetry_row(o, ns, nc, us, ks, cmd, tm)
             out[R_STATUS], out[R_T] = STATUS_NONFINITE, t + dt
             out[R_X:R_X + nx] = y
             return
@@ -413,7 +425,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             max_tilt = max(max_tilt, math.degrees(math.acos(cos_t)))
             max_dp = max(max_dp, abs(aux[3] - aux[5]), abs(aux[4] - aux[6]))
         if record:
-            rec_tm[cycle] = tm
+            telemetry_row(o, ns, nc, us, ks, cmd, rec_tm[cycle])
             rec_truth[cycle, :nx] = x
             rec_truth[cycle, nx:] = aux[3:7]
         if near and foot_heights(x, feet, gx, gy, heights) <= 0.0:
@@ -421,6 +433,7 @@ def _fly(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks,
             break
     if not done and cause == 0:
         cause = 2
+    telemetry_row(o, ns, nc, us, ks, cmd, tm)
     out[R_STATUS], out[R_CAUSE], out[R_T], out[R_T_SEP] = STATUS_OK, cause, t, t_sep
     out[R_MAX_TILT], out[R_MAX_DP] = max_tilt, max_dp
     out[R_SEPARATED], out[R_N] = (1.0 if separated else 0.0), n_flown

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -13,7 +14,8 @@ import numpy as np  # noqa: E402
 from marsbrake.dynamics import layout  # noqa: E402
 from marsbrake.dynamics.frames import tilt_rad  # noqa: E402
 
-from .flight import Landing  # noqa: E402
+if TYPE_CHECKING:
+    from .flight import Landing
 
 
 def plot_profile(landing: Landing, ax=None):

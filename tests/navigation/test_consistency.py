@@ -20,8 +20,8 @@ from scipy import stats
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.telemetry import T_NAV_P, T_VR, T_VX, T_VY
-from marsbrake.sim.campaign import CampaignConfig
-from marsbrake.sim.case import case_inputs
+from marsbrake.sim.campaign.config import CampaignConfig
+from marsbrake.sim.campaign.case import case_inputs
 from marsbrake.sim.flight import fly
 from marsbrake.sim.navigation_error import navigation_error, navigation_error_at_contact
 

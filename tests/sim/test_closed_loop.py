@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from marsbrake.dynamics import layout
+from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.telemetry import COLUMNS
 from marsbrake.sim.flight import fly
 from marsbrake.sim.report import NonFiniteStateError
@@ -23,16 +24,19 @@ LIMITS = {"vertical_m_s": 3.0, "horizontal_m_s": 2.0, "tilt_deg": 7.0, "withdraw
           "fuel_fraction": 0.07, "dvdm_tilt_deg": 25.0}
 # engine-start forecast (guidance.py): h_tr = h_k + (t_max + dt_tr)|Vr| + Vr^2 / (2 (A_pr - g))
 H_TR_33_M = 10.0 + (12.0 + 2.5) * 33.0 + 0.5 * 33.0**2 / (7.422 - 3.711)
+# the paper's figures are those of the paper's navigation: its scalar filters (the shipped ESKF
+# lands these cases with 0.4-0.5 m/s horizontal: tests/navigation/test_paper_cases.py)
+PAPER_NAV = dataclasses.replace(NavigationConfig.default(), filter="scalar")
 
 
 @pytest.fixture(scope="module")
 def worst():
-    return fly(load_scenario("paper-worst"))
+    return fly(load_scenario("paper-worst"), nav_config=PAPER_NAV)
 
 
 @pytest.fixture(scope="module")
 def withdrawal():
-    return fly(load_scenario("paper-withdrawal"))
+    return fly(load_scenario("paper-withdrawal"), nav_config=PAPER_NAV)
 
 
 def test_paper_worst_lands_within_every_limit(worst):
