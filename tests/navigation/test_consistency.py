@@ -30,15 +30,15 @@ EXPECTED = {
     # chi2(3N)/N, two-sided 95 %, N = 200 (Bar-Shalom et al. 2001, sec. 5.4.2)
     "band": tuple(stats.chi2.ppf([0.025, 0.975], 3 * N_CASES) / N_CASES),
     # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026: mean NEES
-    # 2.90 3.31 2.76 2.85 2.94 3.53 3.36 2.92 2.92 3.01 | 2.68 (mean of the 11: 3.02; 9 of 11
+    # 2.95 3.36 2.72 2.81 2.99 3.53 3.42 2.88 2.89 3.02 | 2.70 (mean of the 11: 3.03; 8 of 11
     # within the band: the per-case NEES has heavier tails than chi2(3), from the dispersed
     # DVDM noise scale U(0.5, 1.5) the filter does not know per case). Seed 2026, the project's
-    # campaign seed, is the test's: 2.677, near the lower edge (a change to the loop moves it)
+    # campaign seed, is the test's: 2.70, near the lower edge (a change to the loop moves it)
     # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
     # sensor figure) to cover the attitude error they cannot see: far below the band (0.59, seed 1)
     "scalar_nees_below": 1.5,
     # issue 9, "Done when": navigation velocity error at contact <= 0.2 m/s; measured, seed 2026:
-    # ESKF p95 0.08 m/s, max 0.15; scalar p95 0.32
+    # ESKF p95 0.070 m/s, max 0.106; scalar p95 0.31
     "velocity_error_at_contact_m_s": 0.2,
 }
 
