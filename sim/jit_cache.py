@@ -17,7 +17,8 @@ from pathlib import Path
 import marsbrake.gnc
 import numba
 
-FLIGHT_MODULES = ("marsbrake.dynamics.plant", "marsbrake.dynamics.sensors", "marsbrake.sim.flight")
+FLIGHT_MODULES = ("marsbrake.dynamics.plant", "marsbrake.dynamics.plant_loads",
+                  "marsbrake.dynamics.sensors", "marsbrake.sim.flight_kernel")
 """Modules outside :mod:`gnc` whose kernels the flight loop compiles."""
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 LIMIT_CAUSES = ("hard-landing", "tip-over", "horizontal-speed", "fuel-budget", "withdrawal")
 # the simulator reports these; "exception: <type>: <message>" is set by the campaign runner
 FLIGHT_CAUSES = ("fuel-exhausted", "dvdm-induced", "non-finite", "timeout", "exception",
-                 "no-descent")
+                 "no-descent", "tipped-over")
 CAUSES = LIMIT_CAUSES + FLIGHT_CAUSES
 MODE_TIMES = ("t_ip6_s", "t_ip7_s", "t_ip8_s", "t_ip9_s", "t_ip10_s", "t_ip11_s")
 TOUCHDOWN_QUANTITIES = (
@@ -33,9 +33,9 @@ TOUCHDOWN_QUANTITIES = (
 class TouchdownLimits:
     """The landing-gear and mission limits at touchdown (DESIGN.md table, paper sec. 3).
 
-    ``check_withdrawal`` is off by default for campaigns: with the large initial horizontal
-    speeds of the envelope the casing and parachute are always cleared, and the withdrawal
-    depends on the parachute drift, which the simulator does not model.
+    The withdrawal is judged where the paper requires the manoeuvre: when the drift at loop
+    closure is below Vn_min, so that the horizontal-speed program flies it (above Vn_min the
+    drift itself carries the lander clear); ``check_withdrawal`` False never judges it.
     """
 
     vertical_speed_max_m_s: float = 3.0
@@ -43,7 +43,7 @@ class TouchdownLimits:
     tilt_max_deg: float = 7.0
     fuel_fraction_max: float = 0.07
     withdrawal_min_m: float = 80.0
-    check_withdrawal: bool = False
+    check_withdrawal: bool = True
 
 
 @dataclass(frozen=True)
@@ -126,6 +126,12 @@ class CaseOutcome:
         [s] from separation, time the mode ip was entered; NaN when not reached.
     pass_vertical_speed ... pass_withdrawal
         Each limit's flag (withdrawal reported even when it is not judged).
+    withdrawal_judged
+        The withdrawal limit was judged (the paper requires the manoeuvre).
+    resting_tilt_deg, engine_stop_s
+        [deg] tilt where the lander came to rest; [s] from first contact to the engine "Stop".
+    nav_velocity_error_m_s, nav_height_error_m
+        The navigation's errors at first contact (velocity norm, height above the ground).
     faults
         :meth:`sim.campaign.faults.FaultDraw.as_record` of the case.
     wall_time_s
@@ -155,6 +161,11 @@ class CaseOutcome:
     pass_tilt: bool = False
     pass_fuel: bool = False
     pass_withdrawal: bool = False
+    withdrawal_judged: bool = False
+    resting_tilt_deg: float = math.nan
+    engine_stop_s: float = math.nan
+    nav_velocity_error_m_s: float = math.nan
+    nav_height_error_m: float = math.nan
     faults: str = ""
     wall_time_s: float = math.nan
 
@@ -203,17 +214,20 @@ def make_outcome(case_id: int, limits: TouchdownLimits, *, vertical_speed_m_s: f
                  fuel_fraction: float, withdrawal_m: float, max_tilt_deg: float,
                  max_chamber_thrust_difference_N: float,
                  mode_times_s: dict[int, float] | None = None, flight_cause: str = "",
-                 faults: str = "") -> CaseOutcome:
+                 faults: str = "", withdrawal_judged: bool = False, **extra: float
+                 ) -> CaseOutcome:
     """Judge a flight and build its :class:`CaseOutcome`.
 
     ``flight_cause`` (one of :data:`FLIGHT_CAUSES`, ``""`` if it landed) takes precedence over
     a broken limit; ``mode_times_s`` maps ip to the time [s from separation] it was entered
-    (only ip 6..11 are recorded).
+    (only ip 6..11 are recorded); the withdrawal is judged when ``limits.check_withdrawal`` and
+    ``withdrawal_judged``; ``extra`` are the report-only fields (``resting_tilt_deg``, ...).
     """
     if flight_cause and flight_cause.split(":", 1)[0] not in FLIGHT_CAUSES:
         raise ValueError(f"unknown flight cause {flight_cause!r} (known: {FLIGHT_CAUSES})")
-    checks = judge(limits, vertical_speed_m_s, horizontal_speed_m_s, tilt_deg, fuel_fraction,
-                   withdrawal_m)
+    judged = bool(limits.check_withdrawal and withdrawal_judged)
+    checks = judge(dataclasses.replace(limits, check_withdrawal=judged), vertical_speed_m_s,
+                   horizontal_speed_m_s, tilt_deg, fuel_fraction, withdrawal_m)
     cause = flight_cause or checks.cause
     times = {f"t_ip{ip}_s": float(t) for ip, t in (mode_times_s or {}).items()
              if f"t_ip{ip}_s" in MODE_TIMES}
@@ -226,8 +240,8 @@ def make_outcome(case_id: int, limits: TouchdownLimits, *, vertical_speed_m_s: f
         max_chamber_thrust_difference_N=float(max_chamber_thrust_difference_N),
         pass_vertical_speed=checks.pass_vertical_speed,
         pass_horizontal_speed=checks.pass_horizontal_speed, pass_tilt=checks.pass_tilt,
-        pass_fuel=checks.pass_fuel, pass_withdrawal=checks.pass_withdrawal, faults=faults,
-        **times,
+        pass_fuel=checks.pass_fuel, pass_withdrawal=checks.pass_withdrawal,
+        withdrawal_judged=judged, faults=faults, **times, **extra,
     )
 
 

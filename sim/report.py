@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from marsbrake.dynamics import layout
+from marsbrake.dynamics.frames import dcm_from_quat
+from marsbrake.dynamics.terrain import Terrain
 
 from .outcome import LimitChecks, TouchdownLimits, judge
 from .scenario import Scenario
@@ -57,6 +59,15 @@ class TouchdownReport:
     """[kg] burnt from separation to touchdown (``fuel_kg`` is the sum of both)."""
     fuel_by_mode_kg: dict[int, float]
     """[kg] burnt in each mode ip = 8..11 entered after separation."""
+    withdrawal_judged: bool
+    """The withdrawal limit was judged: the paper requires the manoeuvre (the drift at loop
+    closure was below Vn_min, so the horizontal-speed program flew it) and a limit is set."""
+    engine_stop_s: float
+    """[s] from the first foot contact to the engine "Stop" (NaN: never stopped)."""
+    resting_tilt_deg: float
+    """[deg] tilt of X_b from the vertical where the lander came to rest (or the flight ended)."""
+    at_rest: bool
+    """The lander came to rest within the time allowed on the legs."""
 
     def as_dict(self) -> dict:
         """JSON-ready dictionary of the report (the ``marsbrake simulate --json`` schema)."""
@@ -92,44 +103,78 @@ class TouchdownReport:
             "warmup_fuel_kg": self.warmup_fuel_kg,
             "fuel_from_separation_kg": self.fuel_from_separation_kg,
             "fuel_by_mode_kg": {str(k): v for k, v in self.fuel_by_mode_kg.items()},
+            "withdrawal_judged": self.withdrawal_judged,
+            "engine_stop_s": self.engine_stop_s,
+            "resting_tilt_deg": self.resting_tilt_deg,
+            "at_rest": self.at_rest,
             "wall_time_s": self.wall_time_s,
         }
 
 
-def make_report(scenario: Scenario, x: np.ndarray, x_sep: np.ndarray | None, t: float,
-                t_sep: float, mode_times_s: dict[int, float], mode_mass_kg: dict[int, float],
-                max_tilt: float, max_dp: float, cause: str, wall: float,
-                m0: float) -> TouchdownReport:
+def _tilt_deg(x: np.ndarray) -> float:
+    """[deg] angle of X_b from the vertical Z_l."""
+    return math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
+
+
+def tip_over_angle_deg(feet_B_m: np.ndarray) -> float:
+    """[deg] static tip-over angle: the tilt from the ground normal at which the centre of mass
+    passes over the nearest edge of the support polygon (consecutive feet, body axes)."""
+    feet = np.asarray(feet_B_m, dtype=float)
+    angles = []
+    for a, b in zip(feet, np.roll(feet, -1, axis=0)):
+        ya, yb = a[1:], b[1:]
+        edge = np.hypot(*(yb - ya))
+        radial = abs(ya[0] * yb[1] - ya[1] * yb[0]) / edge  # distance of the edge from X_b
+        angles.append(math.degrees(math.atan2(radial, -0.5 * (a[0] + b[0]))))
+    return min(angles)
+
+
+def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
+                x_sep: np.ndarray | None, t: float, t_sep: float, t_contact: float,
+                t_stop: float, at_rest: bool, mode_times_s: dict[int, float],
+                mode_mass_kg: dict[int, float], max_tilt: float, max_dp: float, cause: str,
+                wall: float, m0: float, *, withdrawal_program: bool,
+                feet_B_m: np.ndarray) -> TouchdownReport:
     """Judge a flown landing.
 
-    ``x`` is the last true state, ``x_sep`` the state at separation (None: never separated),
-    ``t``, ``t_sep`` and ``mode_times_s`` [s] onboard times, ``mode_mass_kg`` [kg] the true
-    mass when each mode began, ``cause`` the flight cause or "", ``m0`` [kg] the initial mass.
+    ``x_contact`` is the true state at the first foot contact (NaN: none) and is what the limits
+    judge; ``x_final`` the state at the end (at rest, tipped over or cut off); ``x_sep`` the state
+    at separation (None: never separated). ``t``, ``t_sep``, ``t_contact``, ``t_stop`` and
+    ``mode_times_s`` [s] times from the start of the flight, ``mode_mass_kg`` [kg] the true mass
+    when each mode began, ``cause`` the flight cause or "", ``m0`` [kg] the initial mass,
+    ``withdrawal_program`` whether the horizontal-speed program flew the withdrawal,
+    ``feet_B_m`` the (4, 3) feet (tip-over).
     """
-    v = x[layout.V_L]
-    tilt = math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
-    fuel = m0 - x[layout.MASS]
+    v = x_contact[layout.V_L]
+    tilt = _tilt_deg(x_contact)
+    fuel = m0 - x_final[layout.MASS]
     if x_sep is None:
         withdrawal, h_sep = math.nan, math.nan
     else:
-        withdrawal = float(np.hypot(*(x[0:2] - x_sep[0:2])))
+        withdrawal = float(np.hypot(*(x_contact[0:2] - x_sep[0:2])))
         h_sep = float(x_sep[2])
-    limits = TouchdownLimits(withdrawal_min_m=scenario.withdrawal_min_m,
-                             check_withdrawal=scenario.withdrawal_min_m > 0)
+    judged = bool(withdrawal_program and scenario.withdrawal_min_m > 0)
+    limits = TouchdownLimits(withdrawal_min_m=scenario.withdrawal_min_m, check_withdrawal=judged)
     checks = judge(limits, float(-v[2]), math.hypot(v[0], v[1]), tilt, float(fuel / m0),
                    withdrawal)
-    cause = cause or checks.cause
+    normal = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad).normal_L
+    axis_L = np.array(dcm_from_quat(x_final[layout.Q_LB]))[:, 0]
+    from_normal_deg = math.degrees(math.acos(min(1.0, max(-1.0, float(axis_L @ normal)))))
+    tipped = from_normal_deg > tip_over_angle_deg(feet_B_m)
+    cause = cause or ("tipped-over" if tipped and not checks.cause else checks.cause)
     nan3 = (math.nan,) * 3
     m_sep = float(x_sep[layout.MASS]) if x_sep is not None else math.nan
     after = sorted(ip for ip in mode_mass_kg if ip >= 8)
-    ends = [mode_mass_kg[ip] for ip in after[1:]] + [float(x[layout.MASS])]
+    ends = [mode_mass_kg[ip] for ip in after[1:]] + [float(x_final[layout.MASS])]
     by_mode = {ip: mode_mass_kg[ip] - end for ip, end in zip(after, ends)}
     t_sep_s = t_sep if math.isfinite(t_sep) else 0.0
     modes = {ip: tm - t_sep_s for ip, tm in mode_times_s.items()}
+    t_end = t_contact if math.isfinite(t_contact) else t
     return TouchdownReport(
         cause == "", cause, float(-v[2]), float(math.hypot(v[0], v[1])), tilt, float(fuel),
-        float(fuel / m0), withdrawal, max_tilt, float(max_dp), h_sep, float(t - t_sep_s), modes,
-        checks, wall,
+        float(fuel / m0), withdrawal, max_tilt, float(max_dp), h_sep, float(t_end - t_sep_s),
+        modes, checks, wall,
         tuple(map(float, x_sep[layout.R_L])) if x_sep is not None else nan3,
         tuple(map(float, x_sep[layout.V_L])) if x_sep is not None else nan3,
-        m_sep, t_sep, m0 - m_sep, m_sep - float(x[layout.MASS]), by_mode)
+        m_sep, t_sep, m0 - m_sep, m_sep - float(x_final[layout.MASS]), by_mode, judged,
+        t_stop - t_contact, _tilt_deg(x_final), at_rest)

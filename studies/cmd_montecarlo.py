@@ -159,11 +159,15 @@ def _check_options(args: argparse.Namespace) -> None:
 
 
 def quiet_dask() -> None:
-    """Silence the Dask client's own logging: the CLI reports a lost cluster in one line."""
+    """Silence the Dask client's own logging: the CLI reports a lost cluster in one line.
+
+    Tornado, the client's event loop, logs the futures a lost cluster cancels as tracebacks
+    (``tornado.application``): silenced too.
+    """
     import distributed  # noqa: F401 - configures its loggers on import
 
-    for name in list(logging.root.manager.loggerDict):
-        if name == "distributed" or name.startswith("distributed."):
+    for name in [*logging.root.manager.loggerDict, "tornado"]:
+        if name.split(".")[0] in ("distributed", "tornado"):
             logging.getLogger(name).setLevel(logging.CRITICAL + 10)
 
 

@@ -72,7 +72,8 @@ def start_height_m(gains: GainSet, vertical_speed_m_s: float) -> float:
     return h_tr + PARACHUTE_LEAD_S * vertical_speed_m_s
 
 
-def case_scenario(case_id: int, d: dict, gains: GainSet) -> Scenario:
+def case_scenario(case_id: int, d: dict, gains: GainSet,
+                  config_withdrawal_m: float = 80.0) -> Scenario:
     """Return the scenario of a dispersion sample ``d``."""
     vr = float(d["vertical_speed_m_s"])
     return Scenario(
@@ -84,7 +85,7 @@ def case_scenario(case_id: int, d: dict, gains: GainSet) -> Scenario:
         cm_offset_B_m=tuple(map(float, d["cm_offset_B_m"])),
         ground_slope_rad=float(d["ground_slope_rad"]),
         ground_slope_azimuth_rad=float(d["ground_slope_azimuth_rad"]) + math.pi,  # downhill
-        withdrawal_min_m=0.0,
+        withdrawal_min_m=config_withdrawal_m,
     )
 
 
@@ -131,7 +132,7 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
     gens = case_generators(config.seed, case_id)
     d = config.dispersions.sample(gens.dispersions)
     faults = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
-    scenario = case_scenario(case_id, d, gains)
+    scenario = case_scenario(case_id, d, gains, config.limits.withdrawal_min_m)
     kwargs = dict(gains=gains, vehicle=vehicle, sensors=case_sensors(sensors, d),
                   p=plant_parameters(d, faults), faults=faults, rng=gens.noise, plant=plant,
                   mass_kg=vehicle.mass.wet_mass_kg * float(d["mass_scale"]),
@@ -150,9 +151,9 @@ def fly_case_result(config: CampaignConfig,
 
 
 def _navigation_error(landing: Landing, scenario: Scenario) -> tuple[float, float]:
-    """[m], [m/s] navigation height and velocity errors at touchdown (last TMI row, true state)."""
+    """[m], [m/s] navigation height and velocity errors at first contact (TMI row, true state)."""
     terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    tm, x = landing.telemetry.array()[-1], landing.x_final
+    tm, x = landing.contact_telemetry, landing.x_contact
     h_err = abs(tm[T_H] - terrain.height_m(x[0:3]))
     v_err = float(np.linalg.norm(tm[[T_VX, T_VY, T_VR]] - x[3:6]))
     return h_err, v_err
@@ -165,22 +166,23 @@ def fly_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
         landing = fly(scenario, **kwargs, record=False)
     except NonFiniteStateError as exc:
         return CaseOutcome.failed(case_id, f"non-finite: {exc}")
-    return _judge(config, case_id, landing.report, faults,
-                  lambda: _navigation_error(landing, scenario))
+    return _judge(config, case_id, landing.report, faults, _navigation_error(landing, scenario))
 
 
 def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:
-    flight_cause = r.cause if r.cause in ("fuel-exhausted", "timeout") else ""
+    flight_cause = r.cause if r.cause in ("fuel-exhausted", "timeout", "tipped-over") else ""
+    h_err, v_err = navigation_error
     provisional = make_outcome(
         case_id, config.limits, vertical_speed_m_s=r.vertical_speed_m_s,
         horizontal_speed_m_s=r.horizontal_speed_m_s, tilt_deg=r.tilt_deg, fuel_kg=r.fuel_kg,
         fuel_fraction=r.fuel_fraction, withdrawal_m=r.withdrawal_m, max_tilt_deg=r.max_tilt_deg,
         max_chamber_thrust_difference_N=r.max_chamber_thrust_difference_N,
         mode_times_s={ip: t for ip, t in r.mode_times_s.items() if 6 <= ip <= 11},
-        flight_cause=flight_cause, faults=faults.as_record())
+        flight_cause=flight_cause, faults=faults.as_record(),
+        withdrawal_judged=r.withdrawal_judged, resting_tilt_deg=r.resting_tilt_deg,
+        engine_stop_s=r.engine_stop_s, nav_velocity_error_m_s=v_err, nav_height_error_m=h_err)
     if provisional.success or flight_cause:
         return provisional
-    h_err, v_err = navigation_error()
     if h_err > NAV_ERROR_LIMITS[0] or v_err > NAV_ERROR_LIMITS[1]:
         return dataclasses.replace(provisional, cause="dvdm-induced")
     return provisional

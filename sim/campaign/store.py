@@ -40,7 +40,7 @@ CASES = "cases.csv"
 TIMING = "timing.csv"
 SUMMARY = "summary.json"
 TIMING_FIELDS = ("case_id", "wall_time_s")
-FORMAT = "marsbrake-montecarlo/2"
+FORMAT = "marsbrake-montecarlo/3"
 CHECK = "row_check"
 STORE_FIELDS = CSV_FIELDS + (CHECK,)
 

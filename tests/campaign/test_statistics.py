@@ -101,14 +101,14 @@ def test_digest_ignores_order_and_wall_time_but_not_values():
 
 def test_judge_limits_and_causes():
     lim = TouchdownLimits()
-    ok = judge(lim, 2.9, 1.9, 6.9, 0.069, 10.0)
-    assert ok.cause == "" and not ok.pass_withdrawal  # reported, not judged by default
+    unjudged = dataclasses.replace(lim, check_withdrawal=False)
+    ok = judge(unjudged, 2.9, 1.9, 6.9, 0.069, 10.0)
+    assert ok.cause == "" and not ok.pass_withdrawal  # reported, not judged
     assert judge(lim, 3.1, 1.0, 1.0, 0.05, 100.0).cause == "hard-landing"
     assert judge(lim, 2.0, 2.1, 1.0, 0.05, 100.0).cause == "horizontal-speed"
     assert judge(lim, 2.0, 1.0, 7.5, 0.05, 100.0).cause == "tip-over"
     assert judge(lim, 2.0, 1.0, 1.0, 0.08, 100.0).cause == "fuel-budget"
-    assert judge(dataclasses.replace(lim, check_withdrawal=True), 2.0, 1.0, 1.0, 0.05,
-                 79.0).cause == "withdrawal"
+    assert judge(lim, 2.0, 1.0, 1.0, 0.05, 79.0).cause == "withdrawal"
     assert judge(lim, math.nan, 1.0, 1.0, 0.05, 100.0).cause == "non-finite"
 
 

@@ -54,8 +54,9 @@ def _flight(scenario, *, gains=GAINS, vehicle=VEHICLE, sensors=SENSORS, nav=NAV,
                   np.random.default_rng(seed), plant)
     if edit is not None:
         edit(k)
-    out, tm, rec_tm, rec_truth = fly_packed(k, record=True)
-    return {"result": out, "tm_last": tm, "telemetry": rec_tm, "truth": rec_truth}
+    out, tm, tm_contact, rec_tm, rec_truth, state = fly_packed(k, record=True)
+    return {"result": out, "tm_last": tm, "tm_contact": tm_contact, "telemetry": rec_tm,
+            "truth": rec_truth, **{f"state_{i}": a for i, a in enumerate(state)}}
 
 
 def _imu_dropout(k) -> None:

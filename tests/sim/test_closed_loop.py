@@ -18,6 +18,7 @@ PAPER = {
     "chamber_difference_max_N": 500.0,         # "a difference ... up to 500 N may be required"
     "static_tcc_deg": 10.0,                    # "static deviation of the TCC angle ... ~10 deg"
     "withdrawal_m": 87.0,                      # Fig. 17
+    "ideal_withdrawal_m": 127.0,               # Fig. 10: the programme alone, from no drift
 }
 LIMITS = {"vertical_m_s": 3.0, "horizontal_m_s": 2.0, "tilt_deg": 7.0, "withdrawal_m": 80.0,
           "fuel_fraction": 0.07, "dvdm_tilt_deg": 25.0}
@@ -30,9 +31,13 @@ def worst():
     return fly(load_scenario("paper-worst"))
 
 
+def withdrawal_scenario():
+    return load_scenario("paper-withdrawal")
+
+
 @pytest.fixture(scope="module")
 def withdrawal():
-    return fly(load_scenario("paper-withdrawal"))
+    return fly(withdrawal_scenario())
 
 
 def test_paper_worst_lands_within_every_limit(worst):
@@ -77,7 +82,12 @@ def test_paper_withdrawal_withdraws_80_m(withdrawal):
     r = withdrawal.report
     assert r.success, r.cause
     assert r.withdrawal_m >= LIMITS["withdrawal_m"]
-    assert r.withdrawal_m == pytest.approx(PAPER["withdrawal_m"], rel=0.4)
+    assert r.withdrawal_judged  # 1 m/s of drift < Vn_min = 8 m/s: the manoeuvre is required
+    # between the paper's flown 87 m and the programme's ideal plus the initial drift carried
+    # for the whole flight (a bound: the drift is braked away once the program ends)
+    drift_m_s = withdrawal_scenario().horizontal_speed_m_s
+    assert PAPER["withdrawal_m"] <= r.withdrawal_m
+    assert r.withdrawal_m <= PAPER["ideal_withdrawal_m"] + drift_m_s * r.flight_time_s
 
 
 def test_no_landing_possible_is_reported_not_raised():

@@ -1,0 +1,246 @@
+"""The flight loop itself: one numba-compilable function over plain arrays, written once.
+
+:func:`fly_arrays` flies one landing cycle by cycle: the sensor truth models
+(:mod:`dynamics.sensors`) read the true state, the onboard software
+(:func:`gnc.onboard.onboard_cycle`) turns their data into commands, and the plant
+(:mod:`dynamics.plant`, two RK4 steps of 5 ms per 10 ms cycle) moves the true state.
+
+* Under the parachute (ip < 8) the riser is attached (``u[RISER_ATTACHED] = 1``): the lander
+  swings below the canopy, whose drag holds the descent; the accelerometers read what the riser
+  pulls. The separation command detaches it; the canopy then falls on its own.
+* The legs meet the ground (``p[GROUND_CONTACT] = 1``). The first cycle at which a foot reaches
+  the ground is the *contact*: its state is the one judged against the touchdown limits. The
+  flight goes on through the touch sensors, the engine "Stop", the thrust tail-off and the legs
+  until the lander is at rest (speed and rate below ``P_REST_*`` for ``P_REST_HOLD_S``) or has
+  tipped over (tilt beyond 90 deg), at most ``P_AFTER_S`` after contact.
+
+Layouts: case scalars ``P_*``, results ``R_*``. :mod:`sim.flight` packs the arrays from the
+objects of a scenario and unpacks the results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from marsbrake.dynamics import layout
+from marsbrake.dynamics.plant import _rhs, _rk4_inplace
+from marsbrake.dynamics.sensors import (
+    I_RATE_LIM,
+    dvdm_measure,
+    foot_heights,
+    height,
+    imu_measure,
+)
+from marsbrake.gnc.gains_array import LAYOUT_ID
+from marsbrake.gnc.guidance import U_IP, U_MODE_T
+from marsbrake.gnc.navigation import N_H, N_V
+from marsbrake.gnc.onboard import (
+    M_ENGINE_ON,
+    M_LTE,
+    M_SEPARATE,
+    M_SIZE,
+    M_STOP,
+    M_TCC1,
+    M_TCC2,
+    M_TCD,
+    onboard_cycle,
+    telemetry_row,
+)
+
+PLANT_SUBSTEPS = 2
+"""[-] RK4 steps of the plant per control cycle."""
+# case scalars
+P_DT, P_G, P_DRY_MASS, P_N_CYCLES, P_POLL, P_SEPARATED = 0, 1, 2, 3, 4, 5
+P_SAT_T0, P_SAT_T1, P_SAT_LIMIT, P_LOST_ABOVE, P_LOST_BEAM, P_LOST_BEAM_T = 6, 7, 8, 9, 10, 11
+P_GX, P_GY, P_NORMAL, P_TRIGGER = 12, 13, 14, 17
+P_AFTER_S, P_REST_SPEED, P_REST_RATE, P_REST_HOLD_S = 18, 19, 20, 21
+P_SIZE = 22
+# results: status and cause, times [s of flight], maxima, counts; mode start times and true
+# masses; the navigation's h and v_L at the end; the true state at the end, at separation and at
+# contact
+R_STATUS, R_CAUSE, R_T, R_T_SEP, R_MAX_TILT, R_MAX_DP, R_SEPARATED, R_N = 0, 1, 2, 3, 4, 5, 6, 7
+R_T_CONTACT, R_T_STOP, R_RESTED = 8, 9, 10
+R_MODE_T, R_MODE_MASS, R_NAV = 11, 23, 35
+R_X = R_NAV + 4
+R_X_SEP = R_X + layout.NX
+R_X_CONTACT = R_X_SEP + layout.NX
+R_SIZE = R_X_CONTACT + layout.NX
+CAUSES = ("", "fuel-exhausted", "timeout")
+STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
+N_TRUTH = layout.NX + 4
+"""Columns of a recorded truth row: the state, then the four chamber thrusts [N]."""
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _in(t0, t, t1):
+    return t0 <= t < t1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _tilt_deg(x):
+    """[deg] angle of X_b from the vertical Z_l."""
+    return math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, us, ks, timers,
+               g, imu_noise, dvdm_noise, out, tm, tm_contact, rec_tm, rec_truth):
+    """Fly one landing into ``out`` (layout ``R_*``); the last and the contact TMI rows.
+
+    ``x0`` initial state, ``p`` (1, NP) plant parameters, ``c`` plant constants, ``cs`` case
+    scalars (``P_*``), ``ip``/``vp``/``feet`` IMU, DVDM and feet parameters, ``outages`` and
+    ``chatter`` fault windows, then the onboard state (:class:`gnc.onboard.OnboardState`), the
+    noise rows, and the recording arrays (``rec_tm`` (n, T_SIZE), ``rec_truth`` (n, N_TRUTH);
+    zero rows: no recording).
+    """
+    if g[0] != LAYOUT_ID:
+        out[R_STATUS] = STATUS_STALE
+        return
+    record = rec_tm.shape[0] > 0
+    dt, dry_mass = cs[P_DT], cs[P_DRY_MASS]
+    n_cycles, poll_cycles = int(cs[P_N_CYCLES]), int(cs[P_POLL])
+    gx, gy, normal = cs[P_GX], cs[P_GY], cs[P_NORMAL:P_NORMAL + 3]
+    nx = x0.shape[0]
+    xb = np.empty((1, nx))
+    xb[0] = x0
+    xn = np.empty((1, nx))
+    u = np.zeros((1, layout.NU))
+    xdot, aux = np.empty(nx), np.zeros(10)
+    k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
+                                 np.empty(nx), np.empty(10))
+    x_sep, x_contact = np.full(nx, math.nan), np.full(nx, math.nan)
+    cmd = np.zeros(M_SIZE)
+    dth, dv, dth_true, dv_true = np.empty(3), np.empty(3), np.zeros(3), np.empty(3)
+    f_b, touch, heights = np.empty(3), np.zeros(8), np.empty(4)
+    separated = cs[P_SEPARATED] != 0.0
+    t_sep = 0.0 if separated else math.nan
+    if separated:
+        x_sep[:] = xb[0]
+    u[0, layout.RISER_ATTACHED] = 0.0 if separated else 1.0
+    _rhs(xb[0], u[0], p[0], c, xdot, aux)
+    f_b[:] = aux[0:3]
+    for i in range(3):
+        dv_true[i] = f_b[i] * dt
+        dth_true[i] = xb[0, 10 + i] * dt
+    imu_measure(ip, dth_true, dv_true, dt, ip[I_RATE_LIM], imu_noise[0], dth, dv)
+    dvdm_lost = False
+    max_tilt = max_dp = 0.0
+    beam, n_polls, cause, t = 0, 0, 0, 0.0
+    t_contact = t_stop = math.nan
+    rest_s, rested, done = 0.0, False, False
+    n_flown, last_ip = 0, -1.0
+    mode_mass = out[R_MODE_MASS:R_MODE_MASS + 12]
+    mode_mass[:] = math.nan
+    for cycle in range(n_cycles):
+        if (cycle + 1 >= imu_noise.shape[0] or n_polls >= dvdm_noise.shape[0]
+                or (record and cycle >= rec_tm.shape[0])):
+            out[R_STATUS] = STATUS_MORE_NOISE
+            return
+        x = xb[0]
+        t_rel = t - t_sep if separated else -math.inf
+        rate_lim = cs[P_SAT_LIMIT] if _in(cs[P_SAT_T0], t_rel, cs[P_SAT_T1]) else ip[I_RATE_LIM]
+        poll = cycle % poll_cycles == 0
+        s_beam, s_range, s_vel, s_valid = 0, math.nan, math.nan, False
+        if poll:
+            lock, s_range, s_vel = dvdm_measure(vp, beam, x, normal, dvdm_noise[n_polls])
+            n_polls += 1
+            dvdm_lost = dvdm_lost or height(x, gx, gy) <= cs[P_LOST_ABOVE]
+            blocked = dvdm_lost or (beam == cs[P_LOST_BEAM] and t_rel >= cs[P_LOST_BEAM_T])
+            for j in range(outages.shape[0]):
+                if outages[j, 0] == beam and _in(outages[j, 1], t_rel, outages[j, 2]):
+                    blocked = True
+            s_beam, s_valid = beam, lock and not blocked
+            beam = (beam + 1) % 3
+        near = height(x, gx, gy) < 20.0
+        if near:
+            foot_heights(x, feet, gx, gy, heights)
+            for i in range(4):
+                touch[2 * i] = touch[2 * i + 1] = 1.0 if heights[i] <= cs[P_TRIGGER] else 0.0
+        else:
+            touch[:] = 0.0
+        for j in range(chatter.shape[0]):  # a spurious "contact" of one sensor
+            if _in(chatter[j, 1], t_rel, chatter[j, 2]):
+                touch[2 * int(chatter[j, 0])] = 1.0
+        onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
+                      s_vel, s_valid, touch, dt, cmd)
+        if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
+            last_ip = us[U_IP]
+            for m in range(12):
+                if math.isnan(mode_mass[m]) and not math.isnan(us[U_MODE_T + m]):
+                    mode_mass[m] = x[13]
+
+        if cmd[M_SEPARATE] != 0.0 and not separated:
+            separated, t_sep = True, t
+            x_sep[:] = x
+            u[0, layout.RISER_ATTACHED] = 0.0
+        if cmd[M_STOP] != 0.0 and math.isnan(t_stop):
+            t_stop = t
+        propellant_left = x[13] > dry_mass
+        if not propellant_left and cause == 0:
+            cause = 1
+        u[0, 0], u[0, 1], u[0, 2] = cmd[M_TCD], cmd[M_TCC1], cmd[M_TCC2]
+        on = cmd[M_ENGINE_ON] != 0.0 and cmd[M_STOP] == 0.0 and propellant_left
+        u[0, 3] = 1.0 if on else 0.0
+        for j in range(8):
+            u[0, 4 + j] = cmd[M_LTE + j] if propellant_left else 0.0
+
+        y = xn[0]
+        y[:] = x
+        _rk4_inplace(y, u[0], p[0], c, dt, PLANT_SUBSTEPS, k1, k2, k3, k4, z, aux_rk)
+        finite = True
+        for i in range(nx):
+            if not math.isfinite(y[i]):
+                finite = False
+        if not finite:
+            telemetry_row(o, ns, nc, us, ks, cmd, tm)
+            out[R_STATUS], out[R_T] = STATUS_NONFINITE, t + dt
+            out[R_X:R_X + nx] = y
+            return
+        _rhs(y, u[0], p[0], c, xdot, aux)
+        for i in range(3):
+            dth_true[i] = 0.5 * (x[10 + i] + y[10 + i]) * dt
+            dv_true[i] = 0.5 * (f_b[i] + aux[i]) * dt
+        imu_measure(ip, dth_true, dv_true, dt, rate_lim, imu_noise[cycle + 1], dth, dv)
+        f_b[:] = aux[0:3]
+        xb, xn = xn, xb
+        t = t + dt
+        x = xb[0]
+        n_flown = cycle + 1
+        contact = not math.isnan(t_contact)
+        if separated and not contact:
+            max_tilt = max(max_tilt, _tilt_deg(x))
+            max_dp = max(max_dp, abs(aux[3] - aux[5]), abs(aux[4] - aux[6]))
+        if record:
+            telemetry_row(o, ns, nc, us, ks, cmd, rec_tm[cycle])
+            rec_truth[cycle, :nx] = x
+            rec_truth[cycle, nx:] = aux[3:7]
+        if not contact:
+            if near and foot_heights(x, feet, gx, gy, heights) <= 0.0:
+                t_contact = t
+                x_contact[:] = x
+                telemetry_row(o, ns, nc, us, ks, cmd, tm_contact)
+        else:  # on the legs: until at rest, tipped over, or out of time
+            speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
+            rate = math.sqrt(x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
+            still = speed < cs[P_REST_SPEED] and rate < cs[P_REST_RATE] and not on
+            rest_s = rest_s + dt if still else 0.0
+            rested = rest_s >= cs[P_REST_HOLD_S] - 1e-9
+            if rested or _tilt_deg(x) > 90.0 or t - t_contact >= cs[P_AFTER_S] - 1e-9:
+                done = True
+                break
+    if not done and cause == 0 and math.isnan(t_contact):  # never reached the ground
+        cause = 2
+    telemetry_row(o, ns, nc, us, ks, cmd, tm)
+    out[R_STATUS], out[R_CAUSE], out[R_T], out[R_T_SEP] = STATUS_OK, cause, t, t_sep
+    out[R_MAX_TILT], out[R_MAX_DP] = max_tilt, max_dp
+    out[R_SEPARATED], out[R_N] = (1.0 if separated else 0.0), n_flown
+    out[R_T_CONTACT], out[R_T_STOP], out[R_RESTED] = t_contact, t_stop, 1.0 if rested else 0.0
+    out[R_X:R_X + nx] = xb[0]
+    out[R_X_SEP:R_X_SEP + nx] = x_sep
+    out[R_X_CONTACT:R_X_CONTACT + nx] = x_contact
+    out[R_MODE_T:R_MODE_T + 12] = us[U_MODE_T:U_MODE_T + 12]
+    out[R_NAV], out[R_NAV + 1], out[R_NAV + 2], out[R_NAV + 3] = (
+        ns[N_H], ns[N_V], ns[N_V + 1], ns[N_V + 2])
