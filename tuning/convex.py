@@ -1,24 +1,34 @@
-"""Convex bound: lossless convexification of the 3-DoF fuel-optimal landing (cvxpy + Clarabel).
+"""The convex bracket of the 3-DoF fuel-optimal landing (cvxpy + Clarabel).
 
-Açıkmeşe & Ploen (2007), Blackmore, Açıkmeşe & Scharf (2010). With ``u = T/m``, ``σ ≥ |u|``,
-``z = ln m``, the non-convex thrust set ``ρ1 ≤ |T| ≤ ρ2`` becomes a second-order cone program:
+Lossless convexification (Açıkmeşe & Ploen 2007, Blackmore, Açıkmeşe & Scharf 2010): with
+``u = T/m``, ``σ ≥ |u|``, ``z = ln m``, the thrust set ``ρ1 ≤ |T| ≤ ρ2`` becomes
+``ρ1 e^{-z} ≤ σ ≤ ρ2 e^{-z}``, ``|u| ≤ σ``, pointing ``u_z ≥ σ cos θ_max``, ``dz/dt = -α σ``;
+dynamics exact for ``u`` linear between nodes (first-order hold). ``e^{-z}`` is convex, so its
+two bounds are written twice, on ``z ∈ [z_lo(t), z_hi(t)]`` (``z_lo = ln(m0 - α ρ2 t)``,
+``z_hi = ln(m0 - α ρ1 t)``, the lightest and heaviest possible mass):
 
-* ``|u_k| ≤ σ_k``, pointing ``u_z,k ≥ σ_k cos θ_max``;
-* ``ρ1 e^{-z0}(1 - δ + δ²/2) ≤ σ_k ≤ ρ2 e^{-z0}(1 - δ)``, ``δ = z_k - z0(t_k)``, with
-  ``z0(t) = ln(m0 - α ρ2 t)`` the lightest possible mass (the standard Taylor bounds);
-* ``dz/dt = -α σ``; dynamics exact for ``u`` linear between nodes (first-order hold).
+* **relaxed** (``kind="lower"``): ``σ ≥`` the tangent of ``ρ1 e^{-z}`` at ``z_lo`` (below the
+  curve everywhere) and ``σ ≤`` the chord of ``ρ2 e^{-z}`` between ``z_lo`` and ``z_hi``
+  (above the curve on that interval). Every landing of the exact problem is feasible here, so its
+  optimum is a lower bound of the fuel (on the grid).
+* **conservative** (``kind="upper"``): ``σ ≥ ρ1 e^{-z_lo}(1 - δ + δ²/2)`` with ``δ = z - z_lo
+  ≥ 0`` (above ``ρ1 e^{-z}``) and ``σ ≤`` the tangent of ``ρ2 e^{-z}`` at ``z_lo`` (below it).
+  Every solution is a landing that meets the exact thrust bounds at the nodes: an upper bound.
+* **elastic** (``kind="elastic"``): the relaxed problem with every state constraint (height,
+  glide slope, speed, touchdown, propellant, withdrawal) softened by a slack whose sum is
+  minimised: zero exactly when the relaxed problem is feasible at that final time, continuous in
+  the final time otherwise (it guides the search of :mod:`tuning.tfsearch` to a narrow window).
 
-For a fixed final time the program is solved to global optimality; a one-dimensional search on
-``tf`` (a log-spaced scan, then golden section) gives the minimum fuel. The initial state, the
-time step and the Taylor expansion points are cvxpy Parameters (DPP), so that a re-solve skips
-the compilation. The rate limits (tilt rate, thrust rate) are not convex and are left out: with
-them set, this is a lower bound of the IPOPT problem, not its equal.
+For a fixed final time each program is solved to global optimality; :func:`solve_convex` searches
+the final time (:mod:`tuning.tfsearch`). The initial state, the time step and the bounds of the
+thrust are cvxpy Parameters (DPP): a re-solve skips the compilation. The rate limits (tilt rate,
+thrust rate) are not convex and are left out, so that with them set both bounds only bracket the
+problem without them.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -26,16 +36,29 @@ import numpy as np
 
 from .problem import DescentProblem, tf_bounds
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+CLARABEL_DEFAULT = {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8,
+                    "max_iter": 200}
+"""Clarabel's default tolerances, passed explicitly (cvxpy keeps the options of the last solve
+of a problem)."""
+CLARABEL_TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
+                  "max_iter": 400}
+"""For the values the bracket reports and for a solve that failed at the defaults: at those, a
+200-node landing of ``acikmese2007`` was reported optimal 0.07 kg above its optimum (and one
+final time failed), and the bracket must hold to better than 0.01 %."""
 
 
 @dataclass(frozen=True)
 class ConvexSolution:
-    """Result of the convex bound; on failure the arrays are empty and ``fuel_kg`` is NaN."""
+    """The convex bracket; on failure the arrays are empty and the fuels are NaN.
+
+    The trajectory is that of the conservative problem (a feasible landing), or of the relaxed
+    one when the conservative problem has no solution (``upper_fuel_kg`` NaN).
+    """
 
     status: str
     """``"optimal"``, ``"infeasible"`` or the cvxpy status of the failed solve."""
     fuel_kg: float
+    """[kg] fuel of the trajectory held here (the upper bound when there is one)."""
     tf_s: float
     t: np.ndarray
     """[s] (N+1,) node times."""
@@ -52,6 +75,12 @@ class ConvexSolution:
     n_solves: int
     reason: str = ""
     """Why there is no solution (empty when optimal)."""
+    lower_fuel_kg: float = math.nan
+    """[kg] optimum of the relaxed problem over the final time: a lower bound."""
+    upper_fuel_kg: float = math.nan
+    """[kg] fuel of the conservative problem's landing: an upper bound."""
+    tf_window_s: tuple[float, float] = (math.nan, math.nan)
+    """[s] feasible final times of the relaxed problem found by the search."""
 
     @property
     def ok(self) -> bool:
@@ -60,7 +89,7 @@ class ConvexSolution:
 
 
 class ConvexLanding:
-    """The discretised SOCP on ``nodes`` intervals, compiled once, re-solved for new data.
+    """One discretised SOCP on ``nodes`` intervals, compiled once, re-solved for new data.
 
     Parameters
     ----------
@@ -68,10 +97,14 @@ class ConvexLanding:
         Vehicle and scenario; its structure (which constraints exist) is fixed here.
     nodes
         Number of time intervals N (N + 1 nodes).
+    kind
+        ``"upper"`` (conservative), ``"lower"`` (relaxed) or ``"elastic"`` (see the module).
     """
 
-    def __init__(self, problem: DescentProblem, nodes: int = 100):
-        self.problem, self.nodes = problem, nodes
+    def __init__(self, problem: DescentProblem, nodes: int = 100, kind: str = "upper"):
+        if kind not in ("upper", "lower", "elastic"):
+            raise ValueError(f"kind: must be 'upper', 'lower' or 'elastic', got {kind!r}")
+        self.problem, self.nodes, self.kind = problem, nodes, kind
         veh, sc = problem.vehicle, problem.scenario
         n = nodes
         self.rho1, self.rho2, self.alpha = veh.thrust_min_N, veh.thrust_max_N, problem.alpha_s_m
@@ -89,6 +122,14 @@ class ConvexLanding:
         u, z, s = cp.Variable((3, n + 1)), cp.Variable(n + 1), cp.Variable(n + 1)
         self.var = {"r": r, "v": v, "u": u, "z": z, "s": s}
         dt, dt2 = p["dt"], p["dt2"]
+        soft = kind == "elastic"
+        slacks = []
+
+        def slack(shape=()):
+            e = cp.Variable(shape, nonneg=True)
+            slacks.append(cp.sum(e))
+            return e
+
         cons = [
             r[:, 0] == p["r0"], v[:, 0] == p["v0"], z[0] == p["lnm0"],
             v[:, 1:] == v[:, :-1] + dt / 2 * (u[:, :-1] + u[:, 1:]) + dt * np.tile(g, (n, 1)).T,
@@ -96,30 +137,48 @@ class ConvexLanding:
             + dt2 * (u[:, :-1] / 3 + u[:, 1:] / 6),
             z[1:] == z[:-1] - self.alpha * dt / 2 * (s[:-1] + s[1:]),
             cp.norm(u, 2, axis=0) <= s,
-            u[2, :] >= math.cos(sc.max_tilt_rad) * s,
-            # Taylor bounds: rho1 e^-z0 (1 - dz + dz^2/2) <= s <= rho2 e^-z0 (1 - dz)
             p["a1c"] - cp.multiply(p["a1"], z) + cp.square(cp.multiply(p["c"], z) - p["cz0"])
             <= s,
             s <= p["b2c"] - cp.multiply(p["b2"], z),
             z >= p["zlo"], z <= p["zhi"],
-            r[2, :] >= 0, r[2, n] == 0, z[n] >= p["lnmdry"],
         ]
+        if sc.max_tilt_rad < math.pi:
+            cons.append(u[2, :] >= math.cos(sc.max_tilt_rad) * s)
+        L = max(sc.r0_m[2], 1e-9)
+        V = max(float(np.linalg.norm(sc.v0_m_s)), math.sqrt(veh.gravity_m_s2 * L))
+        if soft:
+            eh = slack(n + 1)
+            cons += [r[2, :] >= -L * eh, cp.abs(r[2, n]) <= L * slack(),
+                     z[n] >= p["lnmdry"] - slack()]
+        else:
+            cons += [r[2, :] >= 0, r[2, n] == 0, z[n] >= p["lnmdry"]]
         vh_max, vz_min, vz_max = problem.vf_bounds_m_s
-        cons += [v[2, n] >= vz_min, v[2, n] <= vz_max]
-        cons += [v[:2, n] == 0] if vh_max == 0 else [cp.norm(v[:2, n]) <= vh_max]
+        ev = V * slack(2) if soft else np.zeros(2)
+        cons += [v[2, n] >= vz_min - ev[0], v[2, n] <= vz_max + ev[1]]
+        if vh_max == 0:
+            cons += [cp.norm(v[:2, n]) <= V * slack()] if soft else [v[:2, n] == 0]
+        else:
+            cons += [cp.norm(v[:2, n]) <= vh_max + (V * slack() if soft else 0)]
         target = np.asarray(sc.target_xy_m)
         if sc.pinpoint:
-            cons.append(r[:2, n] == target)
+            if soft:
+                cons.append(cp.norm(r[:2, n] - target) <= L * slack())
+            else:
+                cons.append(r[:2, n] == target)
         if sc.glide_slope_rad > 0:
             ones = np.ones((1, n))
             apex = target[:, None] @ ones if sc.pinpoint else r[:2, n:] @ ones
             dist = cp.norm(r[:2, :n] - apex, 2, axis=0)
-            cons.append(math.tan(sc.glide_slope_rad) * dist <= r[2, :n])
+            eg = L * slack(n) if soft else 0
+            cons.append(math.tan(sc.glide_slope_rad) * dist <= r[2, :n] + eg)
         if sc.speed_max_m_s > 0:
-            cons.append(cp.norm(v, 2, axis=0) <= sc.speed_max_m_s)
+            es = V * slack(n + 1) if soft else 0
+            cons.append(cp.norm(v, 2, axis=0) <= sc.speed_max_m_s + es)
         if sc.withdrawal_min_m > 0:
-            cons.append(p["wdir"] @ r[:2, n] - p["wr0"] >= sc.withdrawal_min_m)
-        self.cp_problem = cp.Problem(cp.Maximize(z[n]), cons)
+            ew = L * slack() if soft else 0
+            cons.append(p["wdir"] @ r[:2, n] - p["wr0"] + ew >= sc.withdrawal_min_m)
+        objective = cp.Minimize(sum(slacks)) if soft else cp.Maximize(z[n])
+        self.cp_problem = cp.Problem(objective, cons)
         self.set_initial_state(sc.r0_m, sc.v0_m_s, problem.m0_kg)
 
     def set_initial_state(self, r0_m, v0_m_s, m0_kg: float) -> None:
@@ -147,82 +206,73 @@ class ConvexLanding:
         mdry = self.problem.vehicle.dry_mass_kg if fuel_limit else 1e-3 * self.m0
         mlo = np.maximum(self.m0 - self.alpha * self.rho2 * t, mdry)
         mhi = np.maximum(self.m0 - self.alpha * self.rho1 * t, mdry)
-        z0 = np.log(mlo)
-        e = np.exp(-z0)
-        p["zlo"].value, p["zhi"].value = z0, np.log(mhi)
-        p["a1"].value = self.rho1 * e
-        p["a1c"].value = self.rho1 * e * (1.0 + z0)
-        p["c"].value = np.sqrt(self.rho1 * e / 2.0)
-        p["cz0"].value = np.sqrt(self.rho1 * e / 2.0) * z0
-        p["b2"].value = self.rho2 * e
-        p["b2c"].value = self.rho2 * e * (1.0 + z0)
+        zlo, zhi = np.log(mlo), np.log(mhi)
+        elo, ehi = 1.0 / mlo, 1.0 / mhi
+        p["zlo"].value, p["zhi"].value = zlo, zhi
+        # lower thrust bound: rho1 e^-z >= tangent at zlo (relaxed), or its quadratic Taylor
+        # expansion, >= rho1 e^-z for z >= zlo (conservative)
+        p["a1"].value = self.rho1 * elo
+        p["a1c"].value = self.rho1 * elo * (1.0 + zlo)
+        quad = np.sqrt(self.rho1 * elo / 2.0) if self.kind == "upper" else np.zeros(n + 1)
+        p["c"].value, p["cz0"].value = quad, quad * zlo
+        # upper thrust bound: rho2 e^-z <= chord on [zlo, zhi] (relaxed), >= tangent at zlo
+        # (conservative)
+        width = zhi - zlo
+        if self.kind == "upper":
+            slope = self.rho2 * elo
+        else:
+            safe = np.where(width > 1e-12, width, 1.0)
+            slope = np.where(width > 1e-12, self.rho2 * (elo - ehi) / safe, self.rho2 * elo)
+        p["b2"].value = slope
+        p["b2c"].value = self.rho2 * elo + slope * zlo
         p["lnmdry"].value = math.log(mdry)
 
-    def solve_fixed_tf(self, tf: float, fuel_limit: bool = True) -> tuple[str, float]:
-        """Solve for a fixed final time; returns (cvxpy status, fuel [kg], NaN if not optimal)."""
+    def solve_fixed_tf(self, tf: float, fuel_limit: bool = True, tight: bool = False
+                       ) -> tuple[str, float]:
+        """Solve for a fixed final time (``tight``: with :data:`CLARABEL_TIGHT`).
+
+        A solve that ends neither optimal nor infeasible at Clarabel's default tolerances is
+        repeated with the tight ones.
+
+        Returns
+        -------
+        tuple
+            (cvxpy status, value): the fuel [kg] (the slack sum for ``kind="elastic"``), NaN
+            unless optimal.
+        """
         self._set_time(tf, fuel_limit)
-        try:
-            self.cp_problem.solve(solver=cp.CLARABEL, warm_start=True)
-        except cp.error.SolverError as exc:
-            return f"solver_error: {exc}", math.nan
-        status = self.cp_problem.status
+        status = self._run(CLARABEL_TIGHT if tight else CLARABEL_DEFAULT)
+        if status not in (cp.OPTIMAL, cp.INFEASIBLE) and not tight:
+            status = self._run(CLARABEL_TIGHT)
         if status != cp.OPTIMAL:
             return status, math.nan
+        if self.kind == "elastic":
+            return status, float(self.cp_problem.value)
         return status, self.m0 - math.exp(float(self.var["z"].value[-1]))
+
+    def _run(self, options: dict) -> str:
+        try:
+            self.cp_problem.solve(solver=cp.CLARABEL, **options)
+        except cp.error.SolverError as exc:
+            return f"solver_error: {exc}"
+        return self.cp_problem.status
 
     def tf_bracket(self) -> tuple[float, float]:
         """[s] (shortest, longest) possible final time, see :func:`tuning.problem.tf_bounds`."""
         return tf_bounds(self.problem, self.par["v0"].value, self.m0)
 
-    def solution(self, tf: float, wall: float, n_solves: int) -> ConvexSolution:
-        """Package the current (optimal) values."""
+    def trajectory(self, tf: float) -> dict[str, np.ndarray]:
+        """The current values as arrays (after an optimal solve at ``tf``)."""
         v = self.var
         m = np.exp(v["z"].value)
-        return ConvexSolution(
-            "optimal", self.m0 - float(m[-1]), tf, np.linspace(0.0, tf, self.nodes + 1),
-            v["r"].value.T.copy(), v["v"].value.T.copy(), m, (v["u"].value * m).T.copy(),
-            wall, n_solves,
-        )
-
-
-def _failure(status: str, reason: str, wall: float, n: int) -> ConvexSolution:
-    e = np.empty(0)
-    return ConvexSolution(status, math.nan, math.nan, e, e, e, e, e, wall, n, reason)
-
-
-def infeasibility_reason(problem: DescentProblem, landing: ConvexLanding) -> str:
-    """Explain why no final time is feasible.
-
-    A necessary braking condition first, else the propellant (the convex problem with the
-    dry-mass limit lifted), else the path constraints.
-    """
-    veh, sc = problem.vehicle, problem.scenario
-    h0, vz0 = sc.r0_m[2], sc.v0_m_s[2]
-    a_up = veh.thrust_max_N / veh.dry_mass_kg - veh.gravity_m_s2
-    vf = sc.touchdown_vertical_speed_m_s + sc.touchdown_vertical_tolerance_m_s
-    if a_up <= 0:
-        return (f"too little thrust: thrust_max_N / dry_mass_kg = {a_up + veh.gravity_m_s2:.3f} "
-                f"m/s^2 <= gravity {veh.gravity_m_s2:.3f} m/s^2")
-    if vz0 < -vf:
-        h_brake = (vz0 ** 2 - vf ** 2) / (2.0 * a_up)
-        if h_brake > h0:
-            return (f"too little altitude or thrust: braking from {-vz0:.1f} m/s to {vf:.1f} m/s "
-                    f"needs h >= {h_brake:.0f} m even at full thrust and dry mass, "
-                    f"r0_m[2] = {h0:.0f} m")
-    t_lo, t_hi = landing.tf_bracket()
-    t_relaxed = 0.999 * landing.m0 * veh.exhaust_velocity_m_s / veh.thrust_min_N
-    for tf in np.geomspace(t_lo, max(t_relaxed, t_hi), 16):
-        if landing.solve_fixed_tf(float(tf), fuel_limit=False)[0] == cp.OPTIMAL:
-            return (f"too little fuel: the landing is possible only with more than the "
-                    f"{veh.wet_mass_kg - veh.dry_mass_kg:.1f} kg of propellant "
-                    f"(convex problem infeasible for every tf in [{t_lo:.1f}, {t_hi:.1f}] s)")
-    return (f"convex problem infeasible for every tf in [{t_lo:.1f}, {t_relaxed:.1f}] s even "
-            "without the propellant limit: the path or touchdown constraints cannot be met")
+        return {"t": np.linspace(0.0, tf, self.nodes + 1), "r_L_m": v["r"].value.T.copy(),
+                "v_L_m_s": v["v"].value.T.copy(), "mass_kg": m,
+                "thrust_L_N": (v["u"].value * m).T.copy()}
 
 
 def solve_convex(problem: DescentProblem, nodes: int = 100, landing: ConvexLanding | None = None,
-                 scan: int = 12, tf_tol_s: float = 0.02) -> ConvexSolution:
-    """Minimum-fuel landing by lossless convexification with a search on the final time.
+                 **options) -> ConvexSolution:
+    """Convex bracket of the minimum-fuel landing with a search on the final time.
 
     Parameters
     ----------
@@ -231,54 +281,22 @@ def solve_convex(problem: DescentProblem, nodes: int = 100, landing: ConvexLandi
     nodes
         Number of time intervals of the grid.
     landing
-        A compiled :class:`ConvexLanding` to reuse (its initial state is used as set).
-    scan
-        Points of the log-spaced tf scan that brackets the optimum.
-    tf_tol_s
-        [s] width at which the golden-section search stops.
+        A compiled conservative :class:`ConvexLanding` to reuse (its initial state is used for
+        the relaxed problems too).
+    **options
+        Passed to :func:`tuning.tfsearch.search_tf` (``scan``, ``tf_rel_tol``).
 
     Returns
     -------
     ConvexSolution
-        ``status`` ``"optimal"``, or ``"infeasible"`` with ``reason``.
+        ``status`` ``"optimal"`` with ``lower_fuel_kg <= upper_fuel_kg``, or ``"infeasible"``
+        with ``reason`` (no final time in :func:`tuning.problem.tf_bounds` is feasible).
     """
-    start = time.perf_counter()
-    landing = landing or ConvexLanding(problem, nodes)
-    t_lo, t_hi = landing.tf_bracket()
-    n_solves = 0
-    cache: dict[float, float] = {}
+    from .tfsearch import ConvexBracket, search_tf
 
-    def fuel(tf: float) -> float:
-        nonlocal n_solves
-        if tf not in cache:
-            n_solves += 1
-            status, f = landing.solve_fixed_tf(tf)
-            cache[tf] = f if status == cp.OPTIMAL else math.inf
-        return cache[tf]
-
-    grid = np.geomspace(t_lo, t_hi, scan)
-    values = [fuel(float(t)) for t in grid]
-    if not np.isfinite(values).any():
-        grid = np.geomspace(t_lo, t_hi, 4 * scan)
-        values = [fuel(float(t)) for t in grid]
-    if not np.isfinite(values).any():
-        reason = infeasibility_reason(problem, landing)
-        return _failure("infeasible", reason, time.perf_counter() - start, n_solves)
-    i = int(np.argmin(values))
-    a = float(grid[max(i - 1, 0)])
-    b = float(grid[min(i + 1, len(grid) - 1)])
-    c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
-    while b - a > tf_tol_s:
-        if fuel(c) <= fuel(d):
-            b, d = d, c
-            c = b - _GOLDEN * (b - a)
-        else:
-            a, c = c, d
-            d = a + _GOLDEN * (b - a)
-    best = min(cache, key=cache.get)
-    status, _ = landing.solve_fixed_tf(best)
-    n_solves += 1
-    if status != cp.OPTIMAL:  # pragma: no cover - the same data solved before
-        return _failure(status, "re-solve at the best tf failed", time.perf_counter() - start,
-                        n_solves)
-    return landing.solution(best, time.perf_counter() - start, n_solves)
+    if landing is None:
+        bracket = ConvexBracket(problem, nodes)
+    else:
+        bracket = ConvexBracket(problem, landing.nodes, upper=landing)
+        bracket.set_initial_state(landing.par["r0"].value, landing.par["v0"].value, landing.m0)
+    return search_tf(bracket, **options)

@@ -25,7 +25,7 @@ import numpy as np
 from marsbrake.dynamics import point_mass_3dof, rk4_step_function
 
 from .convex import ConvexSolution
-from .problem import DescentProblem, tf_bounds
+from .problem import DescentProblem, characteristic_scales, tf_bounds
 
 STATE_NAMES_3DOF = ("x_L_m", "y_L_m", "z_L_m", "vx_L_m_s", "vy_L_m_s", "vz_L_m_s", "mass_kg")
 CONTROL_NAMES_3DOF = ("Tx_L_N", "Ty_L_N", "Tz_L_N")
@@ -152,8 +152,31 @@ def convex_guess(problem: DescentProblem, conv: ConvexSolution, nodes: int) -> G
     return Guess(conv.tf_s, states, _clip_thrust(problem, thrust), "convex")
 
 
+def add_pointing_constraint(add, uk, max_tilt_rad: float, floor2: float) -> None:
+    """Thrust within ``max_tilt_rad`` of the vertical, smooth at zero thrust.
+
+    ``u_z >= 0`` and ``u_x² + u_y² <= tan²θ u_z²`` for θ < 90°, ``u_z >= 0`` for θ = 90°,
+    ``u_z >= cos θ sqrt(|u|² + floor2)`` for 90° < θ < 180°, nothing for 180°. ``uk`` is the
+    scaled thrust; ``floor2`` keeps the square root differentiable when the thrust may be zero.
+    """
+    if max_tilt_rad >= math.pi:
+        return
+    if max_tilt_rad <= math.pi / 2 + 1e-12:
+        add(uk[2], 0.0, ca.inf)
+    if max_tilt_rad < math.pi / 2 - 1e-12:
+        add(uk[0] ** 2 + uk[1] ** 2 - math.tan(max_tilt_rad) ** 2 * uk[2] ** 2, -ca.inf, 0.0)
+    elif max_tilt_rad > math.pi / 2 + 1e-12:
+        add(uk[2] - math.cos(max_tilt_rad) * ca.sqrt(ca.sumsqr(uk) + floor2), 0.0, ca.inf)
+
+
 class Ipopt3Dof:
-    """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per guess."""
+    """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per state.
+
+    Scaled by the physics of the problem (:func:`tuning.problem.characteristic_scales`: distance,
+    free-fall speed and time, hover thrust), IPOPT's gradient-based scaling doing the rest. The
+    initial state enters through the variable bounds and the parameter ``p = (r0, v0, m0)``, so
+    that :meth:`solve` from another initial state costs one IPOPT run, no rebuild.
+    """
 
     def __init__(self, problem: DescentProblem, nodes: int = 100):
         self.problem, self.nodes = problem, nodes
@@ -162,14 +185,13 @@ class Ipopt3Dof:
         shim = SimpleNamespace(mars=SimpleNamespace(gravity_m_s2=veh.gravity_m_s2),
                                exhaust_velocity_m_s=veh.exhaust_velocity_m_s)
         step = rk4_step_function(point_mass_3dof(shim), 1)
-        lo, hi = tf_bounds(problem)
-        self.tf_range = (lo, hi)
-        # scaling: decision = physical / scale
-        L = max(abs(sc.r0_m[2]), 100.0)
-        V = max(float(np.linalg.norm(sc.v0_m_s)), 10.0)
-        self.xs = np.array([L, L, L, V, V, V, problem.m0_kg])
-        self.us, self.ts = veh.thrust_max_N, hi
+        sk = characteristic_scales(problem)
+        L, V = sk["length_m"], sk["speed_m_s"]
+        self.scales = sk
+        self.xs = np.array([L, L, L, V, V, V, sk["mass_kg"]])
+        self.us, self.ts = sk["thrust_N"], sk["time_s"]
         w = ca.SX.sym("w", 1 + 7 * (n + 1) + 3 * n)
+        par = ca.SX.sym("p", 7)
         tf = w[0] * self.ts
         X = ca.reshape(w[1:1 + 7 * (n + 1)], 7, n + 1) * ca.repmat(ca.DM(self.xs), 1, n + 1)
         U = ca.reshape(w[1 + 7 * (n + 1):], 3, n) * self.us
@@ -181,15 +203,16 @@ class Ipopt3Dof:
             lbg.extend([lb] * expr.numel())
             ubg.extend([ub] * expr.numel())
 
-        cos_tilt = math.cos(sc.max_tilt_rad)
+        floor2 = 0.0 if veh.thrust_min_N > 0 else 1e-12
         tn = []
         for k in range(n):
             add((step(X[:, k], U[:, k], dt) - X[:, k + 1]) / self.xs, 0.0, 0.0)
             uk = U[:, k] / self.us
             n2 = ca.sumsqr(uk)
-            add(n2, (veh.thrust_min_N / self.us) ** 2, 1.0)
-            tn.append(ca.sqrt(n2))
-            add(uk[2] - cos_tilt * tn[k], 0.0, ca.inf)
+            add(n2, (veh.thrust_min_N / self.us) ** 2, (veh.thrust_max_N / self.us) ** 2)
+            add_pointing_constraint(add, uk, sc.max_tilt_rad, floor2)
+            if sc.tilt_rate_max_rad_s > 0 or sc.thrust_rate_max_N_s > 0:
+                tn.append(ca.sqrt(n2 + floor2))
         if sc.tilt_rate_max_rad_s > 0:
             for k in range(n - 1):
                 dot = ca.dot(U[:, k], U[:, k + 1]) / self.us**2
@@ -198,39 +221,59 @@ class Ipopt3Dof:
             for k in range(n - 1):
                 add((tn[k + 1] - tn[k]) * self.us - sc.thrust_rate_max_N_s * dt, -ca.inf, 0.0)
                 add((tn[k + 1] - tn[k]) * self.us + sc.thrust_rate_max_N_s * dt, 0.0, ca.inf)
-        add_translational_constraints(add, problem, X, n, L)
+        add_translational_constraints(add, problem, X, n, L, r0=par[0:3])
+        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
+        nlp = {"x": w, "p": par, "f": -X[6, n] / sk["mass_kg"], "g": ca.vertcat(*g)}
+        self.solver = ca.nlpsol("ipopt_3dof", "ipopt", nlp, IPOPT_OPTIONS)
+        self.bounds = self.bounds_for(sc.r0_m, sc.v0_m_s, problem.m0_kg)
+
+    def bounds_for(self, r0_m, v0_m_s, m0_kg: float) -> dict[str, np.ndarray]:
+        """Variable and constraint bounds and parameter of an initial state."""
+        problem, n = self.problem, self.nodes
+        veh, sc = problem.vehicle, problem.scenario
+        lo, hi = tf_bounds(problem, v0_m_s, m0_kg)
+        nw = 1 + 7 * (n + 1) + 3 * n
+        lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
+        lbx[0], ubx[0] = lo / self.ts, hi / self.ts
+        xl = np.tile([-np.inf, -np.inf, 0.0, -np.inf, -np.inf, -np.inf, veh.dry_mass_kg],
+                     (n + 1, 1))
+        xu = np.tile([np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, m0_kg], (n + 1, 1))
+        xl[0] = xu[0] = np.concatenate([r0_m, v0_m_s, [m0_kg]])
         vh_max, vz_min, vz_max = problem.vf_bounds_m_s
-        # variable bounds
-        lbx = np.full(w.numel(), -np.inf)
-        ubx = np.full(w.numel(), np.inf)
-        lbx[0], ubx[0] = 0.5 * lo / self.ts, 1.0
-        xl = np.tile([-np.inf, -np.inf, 0.0, -np.inf, -np.inf, -np.inf,
-                      veh.dry_mass_kg / problem.m0_kg], (n + 1, 1))
-        xu = np.tile([np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, 1.0], (n + 1, 1))
-        x0 = np.concatenate([sc.r0_m, sc.v0_m_s, [problem.m0_kg]]) / self.xs
-        xl[0] = xu[0] = x0
         xl[n, 2] = xu[n, 2] = 0.0
-        xl[n, 5], xu[n, 5] = vz_min / V, vz_max / V
+        xl[n, 5], xu[n, 5] = vz_min, vz_max
         if vh_max == 0:
             xl[n, 3:5] = xu[n, 3:5] = 0.0
         if sc.pinpoint:
-            xl[n, 0:2] = xu[n, 0:2] = np.asarray(sc.target_xy_m) / L
-        lbx[1:1 + 7 * (n + 1)], ubx[1:1 + 7 * (n + 1)] = xl.ravel(), xu.ravel()
-        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = -1.0, 1.0
-        self.bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.array(lbg), "ubg": np.array(ubg)}
-        nlp = {"x": w, "f": -X[6, n] / problem.m0_kg, "g": ca.vertcat(*g)}
-        self.solver = ca.nlpsol("ipopt_3dof", "ipopt", nlp, IPOPT_OPTIONS)
+            xl[n, 0:2] = xu[n, 0:2] = np.asarray(sc.target_xy_m)
+        lbx[1:1 + 7 * (n + 1)] = (xl / self.xs).ravel()
+        ubx[1:1 + 7 * (n + 1)] = (xu / self.xs).ravel()
+        umax = veh.thrust_max_N / self.us
+        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = -umax, umax
+        par = np.concatenate([r0_m, v0_m_s, [m0_kg]]).astype(float)
+        return {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": par}
 
     def pack(self, guess: Guess) -> np.ndarray:
         """Decision vector of a guess."""
         return np.concatenate([[guess.tf_s / self.ts], (guess.states / self.xs).ravel(),
                                (guess.controls / self.us).ravel()])
 
-    def solve(self, guess: Guess) -> ReferenceSolution:
-        """Run IPOPT from ``guess``; a non-converged run returns IPOPT's status, no trajectory."""
-        n = self.nodes
+    def solve(self, guess: Guess, r0_m=None, v0_m_s=None, m0_kg: float | None = None
+              ) -> ReferenceSolution:
+        """Run IPOPT from ``guess``; a non-converged run returns IPOPT's status, no trajectory.
+
+        ``r0_m``, ``v0_m_s``, ``m0_kg`` give another initial state than the problem's (the
+        guess should start there); the transcription is not rebuilt.
+        """
+        n, sc = self.nodes, self.problem.scenario
+        if r0_m is None and v0_m_s is None and m0_kg is None:
+            bounds = self.bounds
+        else:
+            bounds = self.bounds_for(sc.r0_m if r0_m is None else r0_m,
+                                     sc.v0_m_s if v0_m_s is None else v0_m_s,
+                                     self.problem.m0_kg if m0_kg is None else m0_kg)
         t0 = time.perf_counter()
-        sol = self.solver(x0=self.pack(guess), **self.bounds)
+        sol = self.solver(x0=self.pack(guess), **bounds)
         wall = time.perf_counter() - t0
         st = self.solver.stats()
         iters = int(st.get("iter_count", -1))
@@ -242,7 +285,7 @@ class Ipopt3Dof:
         tf = float(w[0] * self.ts)
         X = w[1:1 + 7 * (n + 1)].reshape(n + 1, 7) * self.xs
         U = w[1 + 7 * (n + 1):].reshape(n, 3) * self.us
-        return ReferenceSolution("optimal", "3dof", float(self.problem.m0_kg - X[-1, 6]), tf,
+        return ReferenceSolution("optimal", "3dof", float(X[0, 6] - X[-1, 6]), tf,
                                  np.linspace(0.0, tf, n + 1), X, U, solve_time, iters, status,
                                  guess.source)
 
@@ -284,20 +327,25 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
     return Ipopt3Dof(problem, nodes).solve(g)
 
 
-def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: float) -> None:
+def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: float,
+                                  r0=None) -> None:
     """Glide slope, speed limit, touchdown horizontal speed and withdrawal on the node states.
 
     Shared by the 3-DoF and 6-DoF transcriptions: in both, rows 0:3 of ``X`` are the position
     and rows 3:6 the velocity in the landing frame. ``add(expr, lb, ub)`` appends a constraint;
-    ``L`` [m] scales lengths.
+    ``L`` [m] scales lengths; ``r0`` the initial position (a symbol for re-solves; the
+    scenario's when None). The glide-slope cone is written smoothly,
+    ``tan²γ (dx² + dy²) <= z²`` with ``z >= 0`` (a bound of the height): the square root of the
+    horizontal distance is not differentiable at the apex.
     """
     sc = problem.scenario
     target = ca.DM(sc.target_xy_m) if sc.pinpoint else X[0:2, n]
+    r0 = ca.DM(sc.r0_m) if r0 is None else r0
     if sc.glide_slope_rad > 0:
-        tg = math.tan(sc.glide_slope_rad)
+        tg2 = math.tan(sc.glide_slope_rad) ** 2
         for k in range(1, n):
             d2 = ca.sumsqr(X[0:2, k] - target) / L**2
-            add(tg * ca.sqrt(d2 + 1e-12) - X[2, k] / L, -ca.inf, 0.0)
+            add(tg2 * d2 - (X[2, k] / L) ** 2, -ca.inf, 0.0)
     if sc.speed_max_m_s > 0:
         for k in range(1, n + 1):
             add(ca.sumsqr(X[3:6, k]) / sc.speed_max_m_s**2, -ca.inf, 1.0)
@@ -306,5 +354,5 @@ def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: fl
         add(ca.sumsqr(X[3:5, n]) / vh_max**2, -ca.inf, 1.0)
     if sc.withdrawal_min_m > 0:
         d = problem.withdrawal_direction
-        add((d[0] * (X[0, n] - sc.r0_m[0]) + d[1] * (X[1, n] - sc.r0_m[1])) / L,
+        add((d[0] * (X[0, n] - r0[0]) + d[1] * (X[1, n] - r0[1])) / L,
             sc.withdrawal_min_m / L, ca.inf)

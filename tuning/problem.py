@@ -40,7 +40,7 @@ DATA_DIR = Path(__file__).parent / "data"
 class TotalThrust:
     """Thrust bounds given as the total of the engine along the thrust axis."""
 
-    thrust_min_N: float = positive()
+    thrust_min_N: float = nonnegative()
     thrust_max_N: float = positive()
 
 
@@ -78,7 +78,8 @@ class DescentVehicle:
 
     ``thrust_*_N`` is the net thrust along the thrust axis and ``exhaust_velocity_m_s`` the
     effective exhaust velocity with respect to that net thrust (``Isp g0 cos(cant)``), so that
-    ``dm/dt = -|T| / exhaust_velocity_m_s``.
+    ``dm/dt = -|T| / exhaust_velocity_m_s``. ``thrust_min_N`` may be zero (an engine that
+    throttles to zero: free-fall arcs are then allowed).
     """
 
     name: str
@@ -97,8 +98,9 @@ class DescentVehicle:
             v = getattr(self, key)
             if not math.isfinite(v):
                 raise ConfigError(key, "must be finite")
-            if v <= 0:
-                raise ConfigError(key, f"must be > 0, got {v}")
+            if v < 0 or (v == 0 and key != "thrust_min_N"):
+                rule = ">= 0" if key == "thrust_min_N" else "> 0"
+                raise ConfigError(key, f"must be {rule}, got {v}")
         if self.dry_mass_kg >= self.wet_mass_kg:
             raise ConfigError("dry_mass_kg", "must be < wet_mass_kg")
         if self.thrust_min_N > self.thrust_max_N:
@@ -138,8 +140,6 @@ class DescentVehicle:
             tmin = e.count * e.thrust_N * e.throttle_min * c
             tmax = e.count * e.thrust_N * e.throttle_max * c
             ve *= c
-            if tmin <= 0:
-                raise ConfigError("engines.throttle_min", "must be > 0 (lossless convexification)")
         return cls(f.name, f.wet_mass_kg, f.dry_mass_kg, tmin, tmax, ve, f.gravity_m_s2)
 
 
@@ -170,7 +170,8 @@ class Scenario:
     """Initial state, touchdown conditions and path constraints of a descent (SI, L frame).
 
     Zero disables an optional limit (``glide_slope_rad``, ``speed_max_m_s``,
-    ``tilt_rate_max_rad_s``, ``thrust_rate_max_N_s``, ``withdrawal_min_m``).
+    ``tilt_rate_max_rad_s``, ``thrust_rate_max_N_s``, ``withdrawal_min_m``); ``max_tilt_rad``
+    is within (0, pi], pi (180 deg in the file) meaning no pointing limit.
     """
 
     name: str
@@ -199,13 +200,19 @@ class Scenario:
                     raise ConfigError(f"{key}[{i}]", "must be finite")
         if self.r0_m[2] <= 0:
             raise ConfigError("r0_m[2]", f"initial height must be > 0, got {self.r0_m[2]}")
-        if not 0 < self.max_tilt_rad <= math.pi / 2:
-            raise ConfigError("max_tilt_deg", "must be within (0, 90]")
+        if not 0 < self.max_tilt_rad <= math.pi * (1 + 1e-12):
+            raise ConfigError("max_tilt_deg", "must be within (0, 180] (180: no pointing limit)")
         if self.glide_slope_rad >= math.pi / 2:
             raise ConfigError("glide_slope_deg", "must be < 90")
         if self.touchdown_vertical_tolerance_m_s > self.touchdown_vertical_speed_m_s:
             raise ConfigError("touchdown_vertical_tolerance_m_s",
                               "must be <= touchdown_vertical_speed_m_s")
+        if self.glide_slope_rad > 0:
+            target = self.target_xy_m if self.pinpoint else None
+            if target is not None and math.tan(self.glide_slope_rad) * math.hypot(
+                    self.r0_m[0] - target[0], self.r0_m[1] - target[1]) > self.r0_m[2]:
+                raise ConfigError("glide_slope_deg", "the initial position is outside the "
+                                  "glide-slope cone of the target")
         if self.speed_max_m_s and self.speed_max_m_s < math.hypot(*self.v0_m_s):
             raise ConfigError("speed_max_m_s", "must be >= the initial speed |v0_m_s|")
         if self.withdrawal_min_m > 0 and self.withdrawal_azimuth_rad is None \
@@ -315,15 +322,46 @@ def make_problem(scenario: Scenario, vehicle: DescentVehicle | VehicleParams | N
 
 def tf_bounds(problem: DescentProblem, v0_m_s=None, m0_kg: float | None = None
               ) -> tuple[float, float]:
-    """[s] (shortest, longest) possible final time of a landing.
+    """[s] (shortest, longest) possible final time of a landing: no landing lies outside.
 
     Shortest: the velocity change ``|vf - v0|`` at the highest possible acceleration
-    ``thrust_max / dry mass + g``; longest: all the propellant burnt at the lowest thrust.
+    ``thrust_max / dry mass + g``. Longest: the vertical velocity balance
+    ``vz_f - vz_0 = int T_z / m dt - g tf`` with ``int |T| / m dt <= ve ln(m0 / m_dry)``
+    (Tsiolkovsky) gives ``tf <= (ve ln(m0 / m_dry) + vz_0 - vz_f) / g``; with a non-zero
+    minimum thrust also ``tf <= (m0 - m_dry) ve / thrust_min`` (all propellant burnt at the
+    lowest thrust).
     """
     veh = problem.vehicle
     v0 = np.asarray(problem.scenario.v0_m_s if v0_m_s is None else v0_m_s, dtype=float)
     m0 = problem.m0_kg if m0_kg is None else m0_kg
-    dv = float(np.linalg.norm(np.asarray(problem.vf_nominal_m_s) - v0))
+    vf = np.asarray(problem.vf_nominal_m_s)
+    vz_f_min = problem.vf_bounds_m_s[1]
+    dv = float(np.linalg.norm(vf - v0))
     a_max = veh.thrust_max_N / veh.dry_mass_kg + veh.gravity_m_s2
-    t_hi = (m0 - veh.dry_mass_kg) * veh.exhaust_velocity_m_s / veh.thrust_min_N
-    return max(dv / a_max, 0.5), t_hi
+    dv_max = veh.exhaust_velocity_m_s * math.log(m0 / veh.dry_mass_kg)
+    t_hi = (dv_max + v0[2] - vz_f_min) / veh.gravity_m_s2
+    if veh.thrust_min_N > 0:
+        t_hi = min(t_hi, (m0 - veh.dry_mass_kg) * veh.exhaust_velocity_m_s / veh.thrust_min_N)
+    t_lo = dv / a_max
+    return max(t_lo, 1e-3 * t_hi), max(t_hi, 2 * t_lo)
+
+
+def characteristic_scales(problem: DescentProblem) -> dict[str, float]:
+    """Scales of the problem from its physics, for the NLP variables.
+
+    ``length_m`` the initial distance to the target (at least the height), ``speed_m_s`` the
+    larger of the initial speed and the free-fall speed ``sqrt(2 g h0)``, ``time_s`` the
+    free-fall time ``sqrt(2 h0 / g)`` (or the distance over the speed when shorter),
+    ``thrust_N`` the hover thrust ``m0 g`` within the thrust bounds, ``mass_kg`` the wet mass.
+    """
+    sc, veh = problem.scenario, problem.vehicle
+    r0 = np.asarray(sc.r0_m, dtype=float)
+    dxy = r0[:2] - np.asarray(sc.target_xy_m) if sc.pinpoint else np.zeros(2)
+    length = max(float(math.hypot(*dxy)), r0[2])
+    g = veh.gravity_m_s2
+    speed = max(float(np.linalg.norm(sc.v0_m_s)), math.sqrt(2 * g * r0[2]))
+    t_ff = math.sqrt(2 * r0[2] / g)
+    time_s = min(t_ff, 2 * length / speed) if speed > 0 else t_ff
+    thrust = min(max(problem.m0_kg * g, veh.thrust_min_N), veh.thrust_max_N)
+    return {"length_m": length, "speed_m_s": speed, "time_s": max(time_s, 1e-6),
+            "thrust_N": thrust, "mass_kg": problem.m0_kg}
