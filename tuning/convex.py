@@ -36,15 +36,18 @@ import numpy as np
 
 from .problem import DescentProblem, tf_bounds
 
-CLARABEL_DEFAULT = {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8,
-                    "max_iter": 200}
-"""Clarabel's default tolerances, passed explicitly (cvxpy keeps the options of the last solve
-of a problem)."""
-CLARABEL_TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
-                  "max_iter": 400}
-"""For the values the bracket reports and for a solve that failed at the defaults: at those, a
-200-node landing of ``acikmese2007`` was reported optimal 0.07 kg above its optimum (and one
-final time failed), and the bracket must hold to better than 0.01 %."""
+_CLARABEL_BASE = {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8, "max_iter": 200,
+                  "static_regularization_constant": 1e-8}
+CLARABEL_DEFAULT = dict(_CLARABEL_BASE)
+"""Clarabel's default settings, passed explicitly: cvxpy keeps the settings of the last solve
+of a problem, every solve therefore names all it changes."""
+CLARABEL_TIGHT = {**_CLARABEL_BASE, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
+                  "tol_feas": 1e-10, "max_iter": 400}
+"""For every solve of the bracket: at the defaults a 200-node landing of ``acikmese2007`` was
+reported optimal 0.07 kg above its optimum (0.02 %), noise that misleads the golden section, and
+the bracket must hold to better than 0.01 %."""
+CLARABEL_RETRY = {**CLARABEL_TIGHT, "static_regularization_constant": 1e-7, "max_iter": 800}
+"""For a solve that ended ``optimal_inaccurate``."""
 
 
 @dataclass(frozen=True)
@@ -227,6 +230,25 @@ class ConvexLanding:
         p["b2c"].value = self.rho2 * elo + slope * zlo
         p["lnmdry"].value = math.log(mdry)
 
+    def expand_upper_at(self, z: np.ndarray) -> None:
+        """Conservative problem: put the tangent of ``ρ2 e^{-z}`` at ``z`` (after a solve).
+
+        Any tangent lies below the convex curve, so the problem stays conservative; at the
+        previous solution's ``z`` it is exact there, and that solution stays feasible: the fuel
+        of the re-solve is no higher (sequential convex refinement of the upper bound).
+        """
+        if self.kind != "upper":
+            raise ValueError("only the conservative problem is re-expanded")
+        e = self.rho2 * np.exp(-np.asarray(z, dtype=float))
+        self.par["b2"].value, self.par["b2c"].value = e, e * (1.0 + z)
+
+    def resolve(self, tight: bool = True) -> tuple[str, float]:
+        """Solve again with the current parameters (after :meth:`expand_upper_at`)."""
+        status = self._run(CLARABEL_TIGHT if tight else CLARABEL_DEFAULT)
+        if status != cp.OPTIMAL:
+            return status, math.nan
+        return status, self.m0 - math.exp(float(self.var["z"].value[-1]))
+
     def solve_fixed_tf(self, tf: float, fuel_limit: bool = True, tight: bool = False
                        ) -> tuple[str, float]:
         """Solve for a fixed final time (``tight``: with :data:`CLARABEL_TIGHT`).
@@ -244,6 +266,8 @@ class ConvexLanding:
         status = self._run(CLARABEL_TIGHT if tight else CLARABEL_DEFAULT)
         if status not in (cp.OPTIMAL, cp.INFEASIBLE) and not tight:
             status = self._run(CLARABEL_TIGHT)
+        if status == cp.OPTIMAL_INACCURATE:
+            status = self._run(CLARABEL_RETRY)
         if status != cp.OPTIMAL:
             return status, math.nan
         if self.kind == "elastic":

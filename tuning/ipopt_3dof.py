@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
 import casadi as ca
@@ -29,6 +29,10 @@ from .problem import DescentProblem, characteristic_scales, tf_bounds
 
 STATE_NAMES_3DOF = ("x_L_m", "y_L_m", "z_L_m", "vx_L_m_s", "vy_L_m_s", "vz_L_m_s", "mass_kg")
 CONTROL_NAMES_3DOF = ("Tx_L_N", "Ty_L_N", "Tz_L_N")
+
+ZERO_THRUST_EPS = 1e-6
+"""Smoothing of ``|T| <= Γ`` at zero thrust, ``sqrt(|T|² + ε²) - ε <= Γ`` (scaled by the hover
+thrust): it admits ``|T| <= Γ sqrt(1 + 2ε/Γ)``, 1e-6 of the hover thrust at most near hover."""
 
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
@@ -152,12 +156,12 @@ def convex_guess(problem: DescentProblem, conv: ConvexSolution, nodes: int) -> G
     return Guess(conv.tf_s, states, _clip_thrust(problem, thrust), "convex")
 
 
-def add_pointing_constraint(add, uk, max_tilt_rad: float, floor2: float) -> None:
+def add_pointing_constraint(add, uk, gk, max_tilt_rad: float) -> None:
     """Thrust within ``max_tilt_rad`` of the vertical, smooth at zero thrust.
 
     ``u_z >= 0`` and ``u_x² + u_y² <= tan²θ u_z²`` for θ < 90°, ``u_z >= 0`` for θ = 90°,
-    ``u_z >= cos θ sqrt(|u|² + floor2)`` for 90° < θ < 180°, nothing for 180°. ``uk`` is the
-    scaled thrust; ``floor2`` keeps the square root differentiable when the thrust may be zero.
+    ``u_z >= Γ cos θ`` for 90° < θ < 180° (``Γ = |u|`` at the optimum), nothing for 180°. ``uk``
+    is the scaled thrust, ``gk`` its scaled magnitude variable Γ.
     """
     if max_tilt_rad >= math.pi:
         return
@@ -166,35 +170,55 @@ def add_pointing_constraint(add, uk, max_tilt_rad: float, floor2: float) -> None
     if max_tilt_rad < math.pi / 2 - 1e-12:
         add(uk[0] ** 2 + uk[1] ** 2 - math.tan(max_tilt_rad) ** 2 * uk[2] ** 2, -ca.inf, 0.0)
     elif max_tilt_rad > math.pi / 2 + 1e-12:
-        add(uk[2] - math.cos(max_tilt_rad) * ca.sqrt(ca.sumsqr(uk) + floor2), 0.0, ca.inf)
+        add(uk[2] - math.cos(max_tilt_rad) * gk, 0.0, ca.inf)
+
+
+def point_mass_with_magnitude(veh) -> ca.Function:
+    """``f(x[7], w[4]) -> xdot[7]``: :func:`dynamics.point_mass_3dof` with the mass flow of the
+    thrust-magnitude variable ``Γ = w[3]`` (``dm/dt = -Γ / v_e``) in place of ``-|T| / v_e``.
+
+    ``|T|`` is not differentiable at zero thrust (a throttle-to-zero engine); with ``|T|² <= Γ²``
+    the fuel-optimal ``Γ`` equals ``|T|`` and every expression stays smooth.
+    """
+    shim = SimpleNamespace(mars=SimpleNamespace(gravity_m_s2=veh.gravity_m_s2),
+                           exhaust_velocity_m_s=veh.exhaust_velocity_m_s)
+    f = point_mass_3dof(shim)
+    x, w = ca.SX.sym("x", 7), ca.SX.sym("u", 4)
+    xd = f(x, w[0:3])
+    return ca.Function("point_mass_3dof_gamma", [x, w],
+                       [ca.vertcat(xd[0:6], -w[3] / veh.exhaust_velocity_m_s)], ["x", "u"],
+                       ["xdot"])
 
 
 class Ipopt3Dof:
     """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per state.
 
-    Scaled by the physics of the problem (:func:`tuning.problem.characteristic_scales`: distance,
-    free-fall speed and time, hover thrust), IPOPT's gradient-based scaling doing the rest. The
-    initial state enters through the variable bounds and the parameter ``p = (r0, v0, m0)``, so
-    that :meth:`solve` from another initial state costs one IPOPT run, no rebuild.
+    Controls per interval: the thrust vector and its magnitude Γ (:func:`point_mass_with_magnitude`);
+    ``T_min² <= |T|² <= Γ²``, ``Γ <= T_max``. Scaled by the physics of the problem
+    (:func:`tuning.problem.characteristic_scales`: distance, free-fall speed and time, hover
+    thrust), IPOPT's gradient-based scaling doing the rest. The initial state enters through the
+    variable bounds and the parameter ``p = (r0, v0, m0)``, so that :meth:`solve` from another
+    initial state costs one IPOPT run, no rebuild.
     """
 
     def __init__(self, problem: DescentProblem, nodes: int = 100):
         self.problem, self.nodes = problem, nodes
         veh, sc = problem.vehicle, problem.scenario
         n = nodes
-        shim = SimpleNamespace(mars=SimpleNamespace(gravity_m_s2=veh.gravity_m_s2),
-                               exhaust_velocity_m_s=veh.exhaust_velocity_m_s)
-        step = rk4_step_function(point_mass_3dof(shim), 1)
+        step = rk4_step_function(point_mass_with_magnitude(veh), 1)
         sk = characteristic_scales(problem)
         L, V = sk["length_m"], sk["speed_m_s"]
         self.scales = sk
         self.xs = np.array([L, L, L, V, V, V, sk["mass_kg"]])
         self.us, self.ts = sk["thrust_N"], sk["time_s"]
-        w = ca.SX.sym("w", 1 + 7 * (n + 1) + 3 * n)
+        nX = 7 * (n + 1)
+        self._nX = nX
+        w = ca.SX.sym("w", 1 + nX + 4 * n)
         par = ca.SX.sym("p", 7)
         tf = w[0] * self.ts
-        X = ca.reshape(w[1:1 + 7 * (n + 1)], 7, n + 1) * ca.repmat(ca.DM(self.xs), 1, n + 1)
-        U = ca.reshape(w[1 + 7 * (n + 1):], 3, n) * self.us
+        X = ca.reshape(w[1:1 + nX], 7, n + 1) * ca.repmat(ca.DM(self.xs), 1, n + 1)
+        W = ca.reshape(w[1 + nX:], 4, n) * self.us
+        U, G = W[0:3, :], W[3, :]
         dt = tf / n
         g, lbg, ubg = [], [], []
 
@@ -203,24 +227,25 @@ class Ipopt3Dof:
             lbg.extend([lb] * expr.numel())
             ubg.extend([ub] * expr.numel())
 
-        floor2 = 0.0 if veh.thrust_min_N > 0 else 1e-12
-        tn = []
         for k in range(n):
-            add((step(X[:, k], U[:, k], dt) - X[:, k + 1]) / self.xs, 0.0, 0.0)
-            uk = U[:, k] / self.us
+            add((step(X[:, k], W[:, k], dt) - X[:, k + 1]) / self.xs, 0.0, 0.0)
+            uk, gk = U[:, k] / self.us, G[k] / self.us
             n2 = ca.sumsqr(uk)
-            add(n2, (veh.thrust_min_N / self.us) ** 2, (veh.thrust_max_N / self.us) ** 2)
-            add_pointing_constraint(add, uk, sc.max_tilt_rad, floor2)
-            if sc.tilt_rate_max_rad_s > 0 or sc.thrust_rate_max_N_s > 0:
-                tn.append(ca.sqrt(n2 + floor2))
+            if veh.thrust_min_N > 0:
+                add(n2 - gk**2, -ca.inf, 0.0)
+                add(n2, (veh.thrust_min_N / self.us) ** 2, ca.inf)
+            else:  # |T|² <= Γ² is degenerate at T = Γ = 0 (zero gradient): its smooth twin
+                add(ca.sqrt(n2 + ZERO_THRUST_EPS**2) - ZERO_THRUST_EPS - gk, -ca.inf, 0.0)
+            add_pointing_constraint(add, uk, gk, sc.max_tilt_rad)
         if sc.tilt_rate_max_rad_s > 0:
             for k in range(n - 1):
                 dot = ca.dot(U[:, k], U[:, k + 1]) / self.us**2
-                add(dot - ca.cos(sc.tilt_rate_max_rad_s * dt) * tn[k] * tn[k + 1], 0.0, ca.inf)
+                add(dot - ca.cos(sc.tilt_rate_max_rad_s * dt) * G[k] * G[k + 1] / self.us**2,
+                    0.0, ca.inf)
         if sc.thrust_rate_max_N_s > 0:
             for k in range(n - 1):
-                add((tn[k + 1] - tn[k]) * self.us - sc.thrust_rate_max_N_s * dt, -ca.inf, 0.0)
-                add((tn[k + 1] - tn[k]) * self.us + sc.thrust_rate_max_N_s * dt, 0.0, ca.inf)
+                add(G[k + 1] - G[k] - sc.thrust_rate_max_N_s * dt, -ca.inf, 0.0)
+                add(G[k + 1] - G[k] + sc.thrust_rate_max_N_s * dt, 0.0, ca.inf)
         add_translational_constraints(add, problem, X, n, L, r0=par[0:3])
         self._lbg, self._ubg = np.array(lbg), np.array(ubg)
         nlp = {"x": w, "p": par, "f": -X[6, n] / sk["mass_kg"], "g": ca.vertcat(*g)}
@@ -232,7 +257,7 @@ class Ipopt3Dof:
         problem, n = self.problem, self.nodes
         veh, sc = problem.vehicle, problem.scenario
         lo, hi = tf_bounds(problem, v0_m_s, m0_kg)
-        nw = 1 + 7 * (n + 1) + 3 * n
+        nw = 1 + 7 * (n + 1) + 4 * n
         lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
         lbx[0], ubx[0] = lo / self.ts, hi / self.ts
         xl = np.tile([-np.inf, -np.inf, 0.0, -np.inf, -np.inf, -np.inf, veh.dry_mass_kg],
@@ -249,14 +274,21 @@ class Ipopt3Dof:
         lbx[1:1 + 7 * (n + 1)] = (xl / self.xs).ravel()
         ubx[1:1 + 7 * (n + 1)] = (xu / self.xs).ravel()
         umax = veh.thrust_max_N / self.us
-        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = -umax, umax
+        wl = np.tile([-umax, -umax, -umax, veh.thrust_min_N / self.us], n)
+        wu = np.tile([umax, umax, umax, umax], n)
+        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = wl, wu
         par = np.concatenate([r0_m, v0_m_s, [m0_kg]]).astype(float)
         return {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": par}
 
     def pack(self, guess: Guess) -> np.ndarray:
         """Decision vector of a guess."""
         return np.concatenate([[guess.tf_s / self.ts], (guess.states / self.xs).ravel(),
-                               (guess.controls / self.us).ravel()])
+                               (self._with_magnitude(guess.controls) / self.us).ravel()])
+
+    def _with_magnitude(self, thrust: np.ndarray) -> np.ndarray:
+        veh = self.problem.vehicle
+        mag = np.clip(np.linalg.norm(thrust, axis=1), veh.thrust_min_N, veh.thrust_max_N)
+        return np.column_stack([thrust, mag])
 
     def solve(self, guess: Guess, r0_m=None, v0_m_s=None, m0_kg: float | None = None
               ) -> ReferenceSolution:
@@ -284,14 +316,16 @@ class Ipopt3Dof:
         w = np.asarray(sol["x"]).ravel()
         tf = float(w[0] * self.ts)
         X = w[1:1 + 7 * (n + 1)].reshape(n + 1, 7) * self.xs
-        U = w[1 + 7 * (n + 1):].reshape(n, 3) * self.us
+        Wv = w[1 + 7 * (n + 1):].reshape(n, 4) * self.us
+        U = Wv[:, 0:3]
         return ReferenceSolution("optimal", "3dof", float(X[0, 6] - X[-1, 6]), tf,
                                  np.linspace(0.0, tf, n + 1), X, U, solve_time, iters, status,
-                                 guess.source)
+                                 guess.source, extra={"thrust_magnitude_N": Wv[:, 3].copy()})
 
 
 def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
-               convex: ConvexSolution | None = None) -> ReferenceSolution:
+               convex: ConvexSolution | None = None, nlp: Ipopt3Dof | None = None
+               ) -> ReferenceSolution:
     """Fuel-optimal 3-DoF reference.
 
     Parameters
@@ -305,12 +339,16 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
         ``"analytic"`` (:func:`analytic_guess`).
     convex
         A convex solution to start from.
+    nlp
+        A built transcription of ``problem`` on ``nodes`` to reuse.
 
     Returns
     -------
     ReferenceSolution
         ``status == "optimal"`` only if IPOPT converged; ``"infeasible"`` if the convex bound
-        proved the problem infeasible (IPOPT is then not run).
+        proved the problem infeasible (IPOPT is then not run). When IPOPT does not converge
+        from the convex guess it is run once more from the analytic one (``initial_guess``
+        says so); the status is IPOPT's own when neither converges.
     """
     if guess == "convex":
         if convex is None:
@@ -324,7 +362,15 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
         g = analytic_guess(problem, nodes)
     else:
         raise ValueError(f"guess: must be 'convex' or 'analytic', got {guess!r}")
-    return Ipopt3Dof(problem, nodes).solve(g)
+    nlp = nlp or Ipopt3Dof(problem, nodes)
+    ref = nlp.solve(g)
+    if ref.ok or guess != "convex":
+        return ref
+    retry = nlp.solve(analytic_guess(problem, nodes))
+    return replace(retry, initial_guess=f"analytic (from the convex guess: {ref.ipopt_status} "
+                   f"after {ref.iterations} iterations)",
+                   iterations=retry.iterations + ref.iterations,
+                   solve_time_s=retry.solve_time_s + ref.solve_time_s)
 
 
 def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: float,

@@ -64,11 +64,15 @@ class ConvexBracket:
                 landing.set_initial_state(r0_m, v0_m_s, m0_kg)
         self.m0 = float(m0_kg)
 
-    def solve(self, which: str, tf: float, tight: bool = False) -> float:
-        """Fuel [kg] (or slack) of ``which`` at ``tf``; inf when not optimal."""
+    def solve(self, which: str, tf: float) -> float:
+        """Fuel [kg] (or slack) of ``which`` at ``tf``; inf when not optimal.
+
+        At the tight tolerances of :data:`tuning.convex.CLARABEL_TIGHT`: at Clarabel's defaults
+        the fuel is noisy by 0.02 % against ``tf`` and misleads the golden section.
+        """
         self.n_solves += 1
         landing = {"upper": self.upper, "lower": self.lower}.get(which) or self.elastic
-        status, value = landing.solve_fixed_tf(tf, tight=tight)
+        status, value = landing.solve_fixed_tf(tf, tight=True)
         return value if status == cp.OPTIMAL else math.inf
 
 
@@ -127,7 +131,8 @@ def _find_feasible(br: ConvexBracket, grid: np.ndarray, f_lower, rel_tol: float
     return None
 
 
-def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3) -> ConvexSolution:
+def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3, refine: int = 0
+              ) -> ConvexSolution:
     """Bracket the minimum fuel over the final time (steps in the module docstring).
 
     Parameters
@@ -137,7 +142,9 @@ def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3) -> Co
     scan
         Points of the log-spaced feasibility scan.
     tf_rel_tol
-        Tolerance of the bisections and of the golden section, relative to the window's end.
+        Tolerance of the bisections and of the golden section, relative to the best time.
+    refine
+        Re-expansions of the conservative problem at its own solution (each one no worse).
 
     Returns
     -------
@@ -171,15 +178,12 @@ def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3) -> Co
                                                    t_best, tol)
     _golden(f_lower, ta, tb, tol)
     _parabolic_step(lower, f_lower, ta, tb)
-    # the reported values at the tight tolerances: the three best final times of the search
-    best3 = sorted((t for t in lower if math.isfinite(lower[t])), key=lower.get)[:3]
-    tight = {t: br.solve("lower", t, tight=True) for t in best3}
-    best = min(tight, key=tight.get)
+    best = min((t for t in lower if math.isfinite(lower[t])), key=lower.get)
     upper: dict[float, float] = {}
 
     def f_upper(tf: float) -> float:
         if tf not in upper:
-            upper[tf] = br.solve("upper", tf, tight=True)
+            upper[tf] = br.solve("upper", tf)
         return upper[tf]
 
     if not math.isfinite(f_upper(best)):
@@ -187,15 +191,26 @@ def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3) -> Co
     t_up = min(upper, key=upper.get)
     if math.isfinite(upper[t_up]):
         br.upper.solve_fixed_tf(t_up, tight=True)
-        traj, fuel, tf = br.upper.trajectory(t_up), upper[t_up], t_up
+        fuel, status = upper[t_up], cp.OPTIMAL
+        for _ in range(refine):  # re-expand the conservative bound at its own solution
+            br.upper.expand_upper_at(br.upper.var["z"].value.copy())
+            status, f = br.upper.resolve()
+            br.n_solves += 1
+            if status != cp.OPTIMAL or f > fuel - 1e-9 * br.m0:
+                break
+            fuel = f
+        if status != cp.OPTIMAL:
+            br.upper.solve_fixed_tf(t_up, tight=True)
+            br.n_solves += 1
+        traj, tf = br.upper.trajectory(t_up), t_up
     else:
         br.lower.solve_fixed_tf(best, tight=True)
-        traj, fuel, tf = br.lower.trajectory(best), tight[best], best
+        traj, fuel, tf = br.lower.trajectory(best), lower[best], best
     br.n_solves += 1
     return ConvexSolution(
         "optimal", fuel, tf, traj["t"], traj["r_L_m"], traj["v_L_m_s"], traj["mass_kg"],
         traj["thrust_L_N"], time.perf_counter() - start, br.n_solves,
-        lower_fuel_kg=tight[best], upper_fuel_kg=upper[t_up],
+        lower_fuel_kg=lower[best], upper_fuel_kg=fuel if math.isfinite(upper[t_up]) else math.nan,
         tf_window_s=(min(t for t in lower if math.isfinite(lower[t])),
                      max(t for t in lower if math.isfinite(lower[t]))),
     )
