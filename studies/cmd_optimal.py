@@ -1,4 +1,4 @@
-"""Fuel-optimal reference landing (IPOPT) and its convex lower bound."""
+"""Fuel-optimal reference landing (IPOPT) and its certified convex bracket (lower, upper)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,12 @@ import argparse
 import json
 import math
 
-from marsbrake import tomlio
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.ipopt_6dof import solve_6dof
 from marsbrake.tuning.problem import DescentProblem, load_problem
+
+from marsbrake import tomlio
 
 EXIT_NO_SOLUTION = 3
 
@@ -69,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     conv = solve_convex(problem, max(nodes, 100) if args.model == "6dof" else nodes)
     out = {"model": args.model, "nodes": nodes, **_inputs(problem)}
     out["bound"] = {"status": conv.status, "fuel_kg": _nan_to_none(conv.fuel_kg),
+                    "lower_fuel_kg": _nan_to_none(conv.lower_fuel_kg),
+                    "upper_fuel_kg": _nan_to_none(conv.upper_fuel_kg),
                     "tf_s": _nan_to_none(conv.tf_s), "solve_time_s": conv.solve_time_s,
                     "n_solves": conv.n_solves, "reason": conv.reason}
     m0 = problem.m0_kg
@@ -87,20 +90,28 @@ def run(args: argparse.Namespace) -> int:
     out.update(status=ref.status, ipopt_status=ref.ipopt_status, fuel_kg=_nan_to_none(
         ref.fuel_kg), tf_s=_nan_to_none(ref.tf_s), solve_time_s=ref.solve_time_s,
         iterations=ref.iterations, initial_guess=ref.initial_guess)
-    print(f"convex bound: {conv.status}, fuel {conv.fuel_kg:.3f} kg "
-          f"({100 * conv.fuel_kg / m0:.2f} % of mass), tf {conv.tf_s:.2f} s, "
+    print(f"convex bracket: {conv.lower_fuel_kg:.3f} kg (relaxed: lower bound) to "
+          f"{conv.upper_fuel_kg:.3f} kg (conservative: a feasible landing), tf {conv.tf_s:.2f} s, "
           f"{conv.solve_time_s:.3f} s ({conv.n_solves} SOCP solves)")
     if not ref.ok:
         print(f"status: {ref.status} (IPOPT did not converge after {ref.iterations} iterations)")
         _write(args, out)
         return EXIT_NO_SOLUTION
     out["fuel_fraction"] = ref.fuel_kg / m0
-    out["fuel_vs_bound_percent"] = 100.0 * (ref.fuel_kg - conv.fuel_kg) / conv.fuel_kg
+    lo, up = conv.lower_fuel_kg, conv.upper_fuel_kg
+    out["fuel_vs_bound_percent"] = 100.0 * (ref.fuel_kg - lo) / lo
+    out["fuel_vs_upper_percent"] = _nan_to_none(100.0 * (ref.fuel_kg - up) / up)
     print(f"IPOPT {args.model}: {ref.ipopt_status}, fuel {ref.fuel_kg:.3f} kg "
           f"({100 * ref.fuel_kg / m0:.2f} % of mass), tf {ref.tf_s:.2f} s, "
           f"solve {ref.solve_time_s:.3f} s, {ref.iterations} iterations "
           f"(guess: {ref.initial_guess})")
-    print(f"fuel vs convex bound: {out['fuel_vs_bound_percent']:+.3f} %")
+    within = "within" if lo <= ref.fuel_kg <= up else "OUTSIDE"
+    if args.model == "6dof":
+        within = "the bracket is of the 3-DoF problem; the 6-DoF one has more constraints"
+    else:
+        within += " the bracket"
+    print(f"fuel vs lower bound: {out['fuel_vs_bound_percent']:+.4f} %, vs upper bound: "
+          f"{100.0 * (ref.fuel_kg - up) / up:+.4f} % ({within})")
     _write(args, out)
     if args.plot:
         from marsbrake.tuning.plotting import plot_reference

@@ -29,6 +29,7 @@ problem without them.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -276,7 +277,9 @@ class ConvexLanding:
 
     def _run(self, options: dict) -> str:
         try:
-            self.cp_problem.solve(solver=cp.CLARABEL, **options)
+            with warnings.catch_warnings():  # "optimal_inaccurate" is handled by the caller
+                warnings.simplefilter("ignore", UserWarning)
+                self.cp_problem.solve(solver=cp.CLARABEL, **options)
         except cp.error.SolverError as exc:
             return f"solver_error: {exc}"
         return self.cp_problem.status
@@ -286,7 +289,7 @@ class ConvexLanding:
         return tf_bounds(self.problem, self.par["v0"].value, self.m0)
 
     def trajectory(self, tf: float) -> dict[str, np.ndarray]:
-        """The current values as arrays (after an optimal solve at ``tf``)."""
+        """Return the current values as arrays (after an optimal solve at ``tf``)."""
         v = self.var
         m = np.exp(v["z"].value)
         return {"t": np.linspace(0.0, tf, self.nodes + 1), "r_L_m": v["r"].value.T.copy(),

@@ -21,7 +21,6 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
-
 from marsbrake.dynamics import point_mass_3dof, rk4_step_function
 
 from .convex import ConvexSolution
@@ -75,6 +74,16 @@ class ReferenceSolution:
     def nodes(self) -> int:
         """Number of intervals."""
         return len(self.controls)
+
+    def plot(self, ax=None):
+        """Draw the trajectory (height against horizontal distance) on ``ax``.
+
+        A new figure when ``ax`` is None; returns the axis (see
+        :func:`tuning.plotting.plot_trajectory`).
+        """
+        from .plotting import plot_trajectory
+
+        return plot_trajectory(self, ax)
 
 
 def failed_reference(model: str, status: str, ipopt_status: str, solve_time_s: float,
@@ -174,8 +183,10 @@ def add_pointing_constraint(add, uk, gk, max_tilt_rad: float) -> None:
 
 
 def point_mass_with_magnitude(veh) -> ca.Function:
-    """``f(x[7], w[4]) -> xdot[7]``: :func:`dynamics.point_mass_3dof` with the mass flow of the
-    thrust-magnitude variable ``Γ = w[3]`` (``dm/dt = -Γ / v_e``) in place of ``-|T| / v_e``.
+    """Build ``f(x[7], w[4]) -> xdot[7]``, the point mass with a thrust-magnitude control.
+
+    :func:`dynamics.point_mass_3dof` with the mass flow of the thrust-magnitude variable
+    ``Γ = w[3]`` (``dm/dt = -Γ / v_e``) in place of ``-|T| / v_e``.
 
     ``|T|`` is not differentiable at zero thrust (a throttle-to-zero engine); with ``|T|² <= Γ²``
     the fuel-optimal ``Γ`` equals ``|T|`` and every expression stays smooth.
@@ -193,7 +204,8 @@ def point_mass_with_magnitude(veh) -> ca.Function:
 class Ipopt3Dof:
     """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per state.
 
-    Controls per interval: the thrust vector and its magnitude Γ (:func:`point_mass_with_magnitude`);
+    Controls per interval: the thrust vector and its magnitude Γ
+    (:func:`point_mass_with_magnitude`);
     ``T_min² <= |T|² <= Γ²``, ``Γ <= T_max``. Scaled by the physics of the problem
     (:func:`tuning.problem.characteristic_scales`: distance, free-fall speed and time, hover
     thrust), IPOPT's gradient-based scaling doing the rest. The initial state enters through the

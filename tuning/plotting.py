@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from marsbrake.dynamics import layout, tilt_rad
 
 from .ipopt_3dof import ReferenceSolution
@@ -18,6 +17,22 @@ def thrust_and_tilt(ref: ReferenceSolution) -> tuple[np.ndarray, np.ndarray]:
         mag = np.linalg.norm(T, axis=1)
         return mag, np.degrees(np.arccos(np.clip(T[:, 2] / mag, -1.0, 1.0)))
     return ref.states[:, layout.THRUST], np.degrees(tilt_rad(ref.states[:, layout.Q_LB]))
+
+
+def plot_trajectory(ref: ReferenceSolution, ax=None):
+    """Height against horizontal distance from the start on ``ax``; returns the axis."""
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        ax = plt.figure().add_subplot()
+    if not ref.ok:
+        raise ValueError(f"no trajectory to plot: status {ref.status}")
+    r = ref.states[:, 0:3]
+    ax.plot(np.hypot(r[:, 0] - r[0, 0], r[:, 1] - r[0, 1]), r[:, 2],
+            label=f"{ref.model}: {ref.fuel_kg:.2f} kg, tf {ref.tf_s:.1f} s")
+    ax.set(xlabel="horizontal distance from the start [m]", ylabel="height [m]")
+    ax.legend()
+    return ax
 
 
 def plot_reference(ref: ReferenceSolution, path: str | Path, title: str = "") -> None:

@@ -97,7 +97,7 @@ def _golden(f, a: float, b: float, tol: float, stop=None) -> None:
 
 
 def _bisect(feasible, bad: float, good: float, tol: float) -> float:
-    """The feasible end of the window between an infeasible ``bad`` and a feasible ``good``.
+    """Return the feasible end of the window between an infeasible ``bad`` and a feasible ``good``.
 
     To ``tol`` or to 1 % of the initial bracket, whichever is wider.
     """
@@ -113,7 +113,7 @@ def _bisect(feasible, bad: float, good: float, tol: float) -> float:
 
 def _find_feasible(br: ConvexBracket, grid: np.ndarray, f_lower, rel_tol: float
                    ) -> float | None:
-    """A feasible final time found by minimising the elastic slack over ``tf``, else None."""
+    """Return a feasible final time found by minimising the elastic slack over ``tf``, or None."""
     slack: dict[float, float] = {}
 
     def phi(tf: float) -> float:

@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.optimize import brentq
-
 from marsbrake.tuning.problem import DescentProblem, DescentVehicle, Scenario, load_problem
+from scipy.optimize import brentq
 
 # ------------------------------------------------------------------------- 1-D closed form
 
@@ -155,7 +154,8 @@ def case_library() -> list[Case]:
              "issue 11: 398.10 kg; Açıkmeşe & Ploen 2007: feasible within 400 kg", 77.6),
         Case("paper-withdrawal", load_problem("paper-withdrawal"), 50.74, 0.02,
              "IPOPT and the convex bracket (this code), withdrawal >= 80 m"),
-        Case("meditch-tmin0", meditch(0.0, max_tilt_deg=180.0), cf0["fuel_kg"], 5e-4 * cf0["fuel_kg"],
+        Case("meditch-tmin0", meditch(0.0, max_tilt_deg=180.0), cf0["fuel_kg"],
+             5e-4 * cf0["fuel_kg"],
              "closed form (free fall, full thrust): m_f = 0.39535, the published 0.3953",
              cf0["tf_s"]),
         Case("meditch-tmin1pc", meditch(0.01), cf1["fuel_kg"], 5e-4 * cf1["fuel_kg"],

@@ -3,7 +3,6 @@
 import json
 
 import pytest
-
 from marsbrake.studies.cli import main
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.problem import load_problem

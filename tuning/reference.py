@@ -1,0 +1,110 @@
+"""The package entry point for fuel-optimal references: ``marsbrake.optimal(problem)``.
+
+:func:`optimal` solves the convex bracket (:mod:`tuning.convex`, :mod:`tuning.tfsearch`) and the
+IPOPT reference on it, and returns the :class:`~tuning.ipopt_3dof.ReferenceSolution` with the
+bracket in ``extra["bound"]``; it raises :class:`NoSolution` rather than return a landing that
+is infeasible or that IPOPT did not converge to. The IPOPT transcription is built once per
+(model, nodes, vehicle, scenario without its initial state) and kept: a new initial state is one
+IPOPT run (:meth:`tuning.ipopt_3dof.Ipopt3Dof.solve`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from .convex import solve_convex
+from .ipopt_3dof import Ipopt3Dof, ReferenceSolution, solve_3dof
+from .problem import DescentProblem, load_problem
+
+DEFAULT_NODES = {"3dof": 100, "6dof": 40}
+
+
+class NoSolution(RuntimeError):
+    """No reference: the problem is infeasible, or IPOPT did not converge.
+
+    ``status`` is ``"infeasible"`` (with the ``reason``) or IPOPT's return status.
+    """
+
+    def __init__(self, status: str, reason: str):
+        self.status, self.reason = status, reason
+        super().__init__(f"{status}: {reason}")
+
+
+def _structure(problem: DescentProblem) -> tuple:
+    """Return the problem without its initial state: the key of a built transcription."""
+    sc = dataclasses.replace(problem.scenario, r0_m=(0.0, 0.0, 1.0), v0_m_s=(0.0, 0.0, 0.0),
+                             glide_slope_rad=0.0, speed_max_m_s=0.0, withdrawal_min_m=0.0)
+    wdir = tuple(problem.withdrawal_direction) if problem.scenario.withdrawal_min_m > 0 else ()
+    sc = (sc, problem.scenario.glide_slope_rad, problem.scenario.speed_max_m_s,
+          problem.scenario.withdrawal_min_m, wdir)
+    return problem.vehicle, sc
+
+
+_BUILT: dict[tuple, Ipopt3Dof] = {}
+
+
+def transcription(problem: DescentProblem, nodes: int) -> Ipopt3Dof:
+    """Return the 3-DoF transcription of ``problem``'s structure on ``nodes`` (built once).
+
+    Its scales are those of the first problem it was built for.
+    """
+    key = (_structure(problem), nodes)
+    if key not in _BUILT:
+        if len(_BUILT) >= 16:
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = Ipopt3Dof(problem, nodes)
+    return _BUILT[key]
+
+
+def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
+            nodes: int | None = None) -> ReferenceSolution:
+    """Fuel-optimal reference landing with its certified convex bracket.
+
+    Parameters
+    ----------
+    problem
+        A :class:`~tuning.problem.DescentProblem`, or a built-in scenario name or TOML path (as
+        :func:`tuning.problem.load_problem` takes).
+    model
+        ``"3dof"`` (point mass) or ``"6dof"`` (rigid body with the drives, from the 3-DoF).
+    nodes
+        Time intervals (default 100 for 3-DoF, 40 for 6-DoF).
+
+    Returns
+    -------
+    ReferenceSolution
+        Converged; ``extra["bound"]`` holds ``lower_fuel_kg``, ``upper_fuel_kg`` (the convex
+        bracket of the 3-DoF fuel) and ``tf_s``.
+
+    Raises
+    ------
+    NoSolution
+        Infeasible (with the reason) or not converged (with IPOPT's status).
+    tomlio.ConfigError
+        Bad scenario or vehicle file.
+    """
+    if not isinstance(problem, DescentProblem):
+        problem = load_problem(problem)
+    if model not in DEFAULT_NODES:
+        raise ValueError(f"model: must be '3dof' or '6dof', got {model!r}")
+    nodes = nodes or DEFAULT_NODES[model]
+    if nodes < 2:
+        raise ValueError(f"nodes: must be >= 2, got {nodes}")
+    n3 = nodes if model == "3dof" else max(nodes, 100)
+    conv = solve_convex(problem, n3)
+    if not conv.ok:
+        raise NoSolution(conv.status, conv.reason)
+    bound = {"lower_fuel_kg": conv.lower_fuel_kg, "upper_fuel_kg": conv.upper_fuel_kg,
+             "tf_s": conv.tf_s}
+    if model == "3dof":
+        ref = solve_3dof(problem, nodes, convex=conv, nlp=transcription(problem, nodes))
+    else:
+        from .ipopt_6dof import solve_6dof
+
+        ref = solve_6dof(problem, nodes)
+    if not ref.ok:
+        raise NoSolution(ref.status, f"IPOPT did not converge ({ref.iterations} iterations, "
+                         f"guess {ref.initial_guess})")
+    ref.extra["bound"] = bound
+    return ref
