@@ -1,22 +1,27 @@
 """IPOPT fuel-optimal reference on the 6-DoF rigid-body model of :mod:`dynamics`.
 
 Transcription: multiple shooting on ``nodes`` intervals (free final time), ``substeps`` RK4 steps
-(:func:`dynamics.rk4_step_function`) of :func:`dynamics.rigid_body_6dof` per interval with the
-nominal dispersion parameters. Controls, held over each interval: the TCD, TCC1, TCC2 drive
-commands within their limits and the eight LTE levels within [0, 1]; the engine is on.
+(:func:`dynamics.rk4_step_function`) per interval of :func:`drives_as_states`, the equations of
+:func:`dynamics.rigid_body_6dof` with the nominal dispersion parameters in which the TCD, TCC1
+and TCC2 shaft angles are integrators of their rates. Controls, held over each interval: the
+three drive rates within the drives' true rate limit (``drive_rate_max_rad_s``, 60 deg/s) and
+the eight LTE levels within [0, 1]; the engine is on.
 
-The drives' rate-limit clips are non-smooth; they are kept inactive by the constraint
-``|cmd - angle| <= rate_max * lag`` at the start of each interval (the gap only shrinks while a
-first-order lag follows a held command), so the optimiser sees smooth dynamics and the plant
-with its clips flies the same trajectory. This is conservative: a drive then moves at most
-``rate_max * lag`` per interval, fewer than its 60 deg/s for intervals longer than the lag.
+The drive lag is not a constraint of the optimiser: the plant's drive, ``dDel/dt =
+clip((cmd - Del) / tau, -rate_max, rate_max)``, follows any rate within the limit exactly when
+it is commanded ``cmd = Del + tau dDel/dt`` (continuously); :func:`tuning.resimulate.resimulate`
+replays the solution through :class:`dynamics.Plant` with the commands that give, step by step,
+the optimiser's angles (:func:`tuning.resimulate.drive_command`). The thrust keeps its
+first-order lag (``thrust_lag_s``) behind the TCD characteristic, a state of the model.
 
 Initial state: the scenario's position, velocity and the wet mass; upright (``Q_LB_UPRIGHT``),
 at rest; TCC at zero; TCD free within its range with the thrust at its characteristic (the engine
 runs at separation, paper sec. 3.2). Path: tilt <= ``max_tilt``, ``h >= 0``, ``m >= m_dry``,
 optional glide slope, speed and withdrawal as in 3-DoF; touchdown as in 3-DoF plus the tilt
 <= ``touchdown_tilt_max``. Every constraint of the 3-DoF problem holds, so its fuel is >= the
-3-DoF optimum. The initial guess is the 3-DoF solution (thrust direction -> attitude, thrust ->
+3-DoF optimum; the difference is what the drives' rate limit (a thrust rate of
+``rate_max * tcd_slope``, 6 kN/s on the reference lander), the thrust lag and the attitude
+dynamics cost. The initial guess is the 3-DoF solution (thrust direction -> attitude, thrust ->
 TCD angle).
 """
 
@@ -27,15 +32,9 @@ import time
 
 import casadi as ca
 import numpy as np
-from marsbrake.dynamics import (
-    Q_LB_UPRIGHT,
-    layout,
-    rigid_body_6dof,
-    rk4_step_function,
-    tilted_attitude,
-)
-from marsbrake.dynamics.frames import quat_multiply
 
+from marsbrake.dynamics import Q_LB_UPRIGHT, layout, rigid_body_6dof, rk4_step_function, tilted_attitude
+from marsbrake.dynamics.frames import quat_multiply
 from marsbrake.tomlio import ConfigError
 
 from .ipopt_3dof import (
@@ -45,25 +44,46 @@ from .ipopt_3dof import (
     failed_reference,
     solve_3dof,
 )
-from .problem import DescentProblem, tf_bounds
+from .problem import DescentProblem, characteristic_scales, tf_bounds
 
-CONTROL_NAMES_6DOF = ("tcd_cmd_rad", "tcc1_cmd_rad", "tcc2_cmd_rad",
+CONTROL_NAMES_6DOF = ("tcd_rate_rad_s", "tcc1_rate_rad_s", "tcc2_rate_rad_s",
                       *(f"lte{j + 1}" for j in range(8)))
-_FREE_U = [layout.TCD_CMD, layout.TCC1_CMD, layout.TCC2_CMD, *range(4, 12)]
+DRIVES = slice(layout.TCD, layout.TCD + 3)
 
 
-def full_input(controls: np.ndarray) -> np.ndarray:
-    """(N, 12) plant inputs of (N, 11) optimiser controls (engine on)."""
+def drives_as_states(vehicle) -> ca.Function:
+    """Build ``f(x[18], v[11], p[24]) -> xdot[18]``: the rigid body with the drive rates as inputs.
+
+    ``v = (dDel_tcd, dDel_tcc1, dDel_tcc2, lte1..8)``; the drive-angle derivatives of
+    :func:`dynamics.rigid_body_6dof` are replaced by the given rates (the engine on), every other
+    equation is the model's.
+    """
+    f = rigid_body_6dof(vehicle)
+    x, v, p = ca.SX.sym("x", layout.NX), ca.SX.sym("u", 11), ca.SX.sym("p", layout.NP)
+    u = ca.vertcat(x[layout.TCD], x[layout.TCC1], x[layout.TCC2], 1.0, v[3:11])
+    xd = f(x, u, p)[0]
+    out = ca.vertcat(xd[0:layout.TCD], v[0:3], xd[layout.THRUST])
+    return ca.Function("rigid_body_drive_rates", [x, v, p], [out], ["x", "u", "p"], ["xdot"])
+
+
+def full_input(controls: np.ndarray, states: np.ndarray | None = None) -> np.ndarray:
+    """(N, 12) plant inputs of (N, 11) optimiser controls, the engine on.
+
+    The drive commands are the angles at the start of each interval plus ``lag * rate`` (the
+    continuous command law; :func:`tuning.resimulate.resimulate` refines it per plant step).
+    """
     u = np.zeros((len(controls), layout.NU))
-    u[:, _FREE_U] = controls
+    u[:, layout.LTE] = controls[:, 3:11]
     u[:, layout.ENGINE_ON] = 1.0
+    if states is not None:
+        u[:, 0:3] = states[:-1, DRIVES] + 0.05 * controls[:, 0:3]
     return u
 
 
 class Ipopt6Dof:
     """The 6-DoF NLP on ``nodes`` intervals, built once, solved per guess."""
 
-    def __init__(self, problem: DescentProblem, nodes: int = 40, substeps: int = 10,
+    def __init__(self, problem: DescentProblem, nodes: int = 40, substeps: int = 4,
                  expand: bool = False):
         vp = problem.vehicle.params
         if vp is None:
@@ -71,24 +91,24 @@ class Ipopt6Dof:
                               "file ([mass], [engine], [lte], [mars] tables)")
         self.problem, self.nodes, self.substeps = problem, nodes, substeps
         sc, eng = problem.scenario, vp.engine
-        n, nx, nu = nodes, layout.NX, len(_FREE_U)
-        step = rk4_step_function(rigid_body_6dof(vp), substeps)
+        n, nx, nu = nodes, layout.NX, 11
+        step = rk4_step_function(drives_as_states(vp), substeps)
         lo, hi = tf_bounds(problem)
-        L = max(abs(sc.r0_m[2]), 100.0)
-        V = max(float(np.linalg.norm(sc.v0_m_s)), 10.0)
+        sk = characteristic_scales(problem)
+        L, V = sk["length_m"], sk["speed_m_s"]
         xs = np.ones(nx)
         xs[layout.R_L], xs[layout.V_L], xs[layout.W_B] = L, V, 0.5
         xs[layout.MASS], xs[layout.TCD] = problem.m0_kg, eng.tcd_angle_max_rad
         xs[layout.TCC1] = xs[layout.TCC2] = eng.tcc_angle_max_rad
         xs[layout.THRUST] = eng.thrust_max_N
-        us = np.array([eng.tcd_angle_max_rad, eng.tcc_angle_max_rad, eng.tcc_angle_max_rad]
-                      + [1.0] * 8)
-        self.xs, self.us, self.ts = xs, us, hi
+        rate = eng.drive_rate_max_rad_s
+        us = np.array([rate] * 3 + [1.0] * 8)
+        self.xs, self.us, self.ts = xs, us, sk["time_s"]
         nX = nx * (n + 1)
         w = ca.MX.sym("w", 1 + nX + nu * n)
         tf = w[0] * self.ts
         X = ca.reshape(w[1:1 + nX], nx, n + 1) * ca.repmat(ca.DM(xs), 1, n + 1)
-        Uf = ca.reshape(w[1 + nX:], nu, n) * ca.repmat(ca.DM(us), 1, n)
+        U = ca.reshape(w[1 + nX:], nu, n) * ca.repmat(ca.DM(us), 1, n)
         dt = tf / n
         p = ca.DM(layout.NOMINAL_P)
         g, lbg, ubg = [], [], []
@@ -98,16 +118,13 @@ class Ipopt6Dof:
             lbg.extend([lb] * expr.numel())
             ubg.extend([ub] * expr.numel())
 
-        gap = eng.drive_rate_max_rad_s * eng.drive_lag_s
-        cos_tilt = math.cos(sc.max_tilt_rad)
-        U = ca.vertcat(Uf[0:3, :], ca.DM.ones(1, n), Uf[3:, :])
         Xn = step.map(n)(X[:, :n], U, ca.repmat(p, 1, n), ca.repmat(dt, 1, n))
         add(ca.vec((Xn - X[:, 1:]) / ca.repmat(ca.DM(xs), 1, n)), 0.0, 0.0)
-        add(ca.vec((Uf[0:3, :] - X[layout.TCD:layout.TCD + 3, :n]) / gap), -1.0, 1.0)
-        reg = ca.sumsqr(X[layout.W_B, :n]) * dt
-        q = X[layout.Q_LB, 1:]
-        add(ca.vec(2 * (q[1, :] * q[3, :] - q[0, :] * q[2, :])
-                   - cos_tilt * ca.sum1(q * q)), 0.0, ca.inf)
+        reg = ca.sumsqr(X[layout.W_B, :n]) * dt + 1e-2 * ca.sumsqr(U[0:3, :] / rate) * dt
+        if sc.max_tilt_rad < math.pi:
+            q = X[layout.Q_LB, 1:]
+            add(ca.vec(2 * (q[1, :] * q[3, :] - q[0, :] * q[2, :])
+                       - math.cos(sc.max_tilt_rad) * ca.sum1(q * q)), 0.0, ca.inf)
         qf = X[layout.Q_LB, n]
         add(2 * (qf[1] * qf[3] - qf[0] * qf[2]) - math.cos(sc.touchdown_tilt_max_rad)
             * ca.sumsqr(qf), 0.0, ca.inf)
@@ -135,19 +152,14 @@ class Ipopt6Dof:
             xl[n, 3:5] = xu[n, 3:5] = 0.0
         if sc.pinpoint:
             xl[n, 0:2] = xu[n, 0:2] = sc.target_xy_m
-        ul = np.array([eng.tcd_angle_min_rad, -eng.tcc_angle_max_rad, -eng.tcc_angle_max_rad]
-                      + [0.0] * 8)
-        uu = np.array([eng.tcd_angle_max_rad, eng.tcc_angle_max_rad, eng.tcc_angle_max_rad]
-                      + [1.0] * 8)
-        lbx = np.concatenate([[0.5 * lo / self.ts], (xl / xs).ravel(),
-                              np.tile(ul / us, n)])
-        ubx = np.concatenate([[1.0], (xu / xs).ravel(), np.tile(uu / us, n)])
+        ul = np.array([-rate] * 3 + [0.0] * 8)
+        uu = np.array([rate] * 3 + [1.0] * 8)
+        lbx = np.concatenate([[lo / self.ts], (xl / xs).ravel(), np.tile(ul / us, n)])
+        ubx = np.concatenate([[hi / self.ts], (xu / xs).ravel(), np.tile(uu / us, n)])
         self.bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.array(lbg), "ubg": np.array(ubg)}
         f = -X[layout.MASS, n] / problem.m0_kg + 1e-5 * reg
         nlp = {"x": w, "f": f, "g": ca.vertcat(*g)}
-        opts = dict(IPOPT_OPTIONS)
-        opts["expand"] = expand
-        self.solver = ca.nlpsol("ipopt_6dof", "ipopt", nlp, opts)
+        self.solver = ca.nlpsol("ipopt_6dof", "ipopt", nlp, {**IPOPT_OPTIONS, "expand": expand})
 
     def guess_from_3dof(self, ref: ReferenceSolution) -> np.ndarray:
         """Return the decision vector built from a 3-DoF solution on the same grid.
@@ -178,9 +190,11 @@ class Ipopt6Dof:
             qc = np.array([q[0], -q[1], -q[2], -q[3]])
             dq = np.array(quat_multiply(qc, qn))
             X[k, layout.W_B] = 2.0 * dq[1:] * np.sign(dq[0]) / dt
-        gap = eng.drive_rate_max_rad_s * eng.drive_lag_s
-        U = np.zeros((n, len(_FREE_U)))
-        U[:, 0] = np.clip(X[1:, layout.TCD], X[:-1, layout.TCD] - gap, X[:-1, layout.TCD] + gap)
+        rate = eng.drive_rate_max_rad_s
+        U = np.zeros((n, 11))
+        for k in range(n):  # TCD rates within the limit, the angles integrated from them
+            U[k, 0] = np.clip((X[k + 1, layout.TCD] - X[k, layout.TCD]) / dt, -rate, rate)
+            X[k + 1, layout.TCD] = X[k, layout.TCD] + U[k, 0] * dt
         return np.concatenate([[ref.tf_s / self.ts], (X / self.xs).ravel(),
                                (U / self.us).ravel()])
 
@@ -207,7 +221,7 @@ class Ipopt6Dof:
         )
 
 
-def solve_6dof(problem: DescentProblem, nodes: int = 40, substeps: int = 10,
+def solve_6dof(problem: DescentProblem, nodes: int = 40, substeps: int = 4,
                reference_3dof: ReferenceSolution | None = None) -> ReferenceSolution:
     """Fuel-optimal 6-DoF reference, started from the 3-DoF solution on the same grid.
 
@@ -218,8 +232,8 @@ def solve_6dof(problem: DescentProblem, nodes: int = 40, substeps: int = 10,
     nodes
         Number of multiple-shooting intervals.
     substeps
-        RK4 steps per interval (the drive lag is 0.05 s: keep ``tf / nodes / substeps`` below
-        about 0.1 s for RK4 stability).
+        RK4 steps per interval (the thrust lag is 0.1 s: keep ``tf / nodes / substeps`` below
+        about 0.2 s for RK4 stability).
     reference_3dof
         The 3-DoF solution to start from (solved here when None).
 

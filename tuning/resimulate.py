@@ -4,11 +4,13 @@
 :func:`dynamics.point_mass_3dof` (evaluated numerically) with ``scipy.integrate.solve_ivp``
 (RK45, tight tolerances), an integrator independent of the optimiser's RK4. 6-DoF: the actuator
 commands replayed through :class:`dynamics.Plant` (``Plant.step``, the numba twin with the drive
-clips) with finer RK4 steps than the optimiser's. Dymos' ``simulate=True`` check.
+clips) with finer RK4 steps than the optimiser's, the drives commanded step by step so that
+they follow the optimiser's shaft angles (:func:`drive_command`). Dymos' ``simulate=True`` check.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -34,9 +36,42 @@ class ResimulationReport:
     """(N+1, nx) replayed states at the optimiser's nodes."""
 
 
+def drive_command(angle: float, move: float, h: float, lag_s: float, rate_max: float) -> float:
+    """Return the command, held for ``h`` seconds, that moves a drive by ``move`` [rad].
+
+    The drive of :func:`dynamics.rigid_body_6dof`: ``dDel/dt = clip((cmd - Del) / lag, ±rate)``.
+    Unsaturated (``|move| <= rate lag (1 - e^{-h/lag})``): ``cmd = Del + move / (1 - e^{-h/lag})``;
+    else it runs at ``rate`` until the gap is ``rate lag`` and then decays, and the gap is found
+    by bisection (``|move|`` beyond ``rate h`` is not reachable: the drive then runs at its limit).
+    """
+    if move == 0.0:
+        return angle
+    sign, m = math.copysign(1.0, move), abs(move)
+    e = 1.0 - math.exp(-h / lag_s)
+    if m <= rate_max * lag_s * e:
+        return angle + sign * m / e
+
+    def moved(gap: float) -> float:
+        t1 = (gap - rate_max * lag_s) / rate_max
+        return rate_max * h if t1 >= h else gap - rate_max * lag_s * math.exp(-(h - t1) / lag_s)
+
+    lo, hi = rate_max * lag_s, rate_max * (lag_s + h)
+    if m >= rate_max * h:
+        return angle + sign * hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if moved(mid) < m else (lo, mid)
+    return angle + sign * 0.5 * (lo + hi)
+
+
 def resimulate(problem: DescentProblem, ref: ReferenceSolution, refine: int = 4
                ) -> ResimulationReport:
-    """Replay ``ref`` open-loop; ``refine`` plant steps per optimiser RK4 step (6-DoF)."""
+    """Replay ``ref`` open-loop.
+
+    6-DoF: ``refine`` plant steps per optimiser RK4 step, and at least 20 per drive lag (the
+    commands are held over a plant step; at ``lag / 20`` they follow the optimiser's shaft
+    angles to within a millimetre of touchdown position on ``paper-worst``).
+    """
     if not ref.ok:
         raise ValueError(f"cannot re-simulate a failed solve (status {ref.status})")
     dt = ref.tf_s / ref.nodes
@@ -56,12 +91,22 @@ def resimulate(problem: DescentProblem, ref: ReferenceSolution, refine: int = 4
         states = np.array(out)
         rs, vs, ms = slice(0, 3), slice(3, 6), 6
     else:
-        plant = Plant(problem.vehicle.params)
-        sub = int(ref.extra.get("substeps", 1)) * refine
+        vp = problem.vehicle.params
+        plant = Plant(vp)
+        eng = vp.engine
+        sub = max(int(ref.extra.get("substeps", 1)) * refine,
+                  math.ceil(20.0 * dt / eng.drive_lag_s))
+        h = dt / sub  # <= lag / 20: the held commands then follow the continuous law
+        drives = range(layout.TCD, layout.TCD + 3)
         x = ref.states[0].copy()
         out = [x]
-        for u in full_input(ref.controls):
-            x = plant.step(x, u, layout.NOMINAL_P, dt, sub)[0]
+        for k, u in enumerate(full_input(ref.controls)):
+            for j in range(sub):
+                target = ref.states[k, drives] + ref.controls[k, 0:3] * (j + 1) * h
+                for i, d in enumerate(drives):
+                    u[i] = drive_command(x[d], target[i] - x[d], h, eng.drive_lag_s,
+                                         eng.drive_rate_max_rad_s)
+                x = plant.step(x, u, layout.NOMINAL_P, h, 1)[0]
             out.append(x)
         states = np.array(out)
         rs, vs, ms = layout.R_L, layout.V_L, layout.MASS
