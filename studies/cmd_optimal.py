@@ -57,6 +57,15 @@ def _inputs(problem: DescentProblem) -> dict:
     }
 
 
+def _bound(conv) -> dict:
+    """JSON of the convex bracket."""
+    return {"status": conv.status, "fuel_kg": _nan_to_none(conv.fuel_kg),
+            "lower_fuel_kg": _nan_to_none(conv.lower_fuel_kg),
+            "upper_fuel_kg": _nan_to_none(conv.upper_fuel_kg),
+            "tf_s": _nan_to_none(conv.tf_s), "solve_time_s": conv.solve_time_s,
+            "n_solves": conv.n_solves, "reason": conv.reason}
+
+
 def _nan_to_none(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else x
 
@@ -69,11 +78,7 @@ def run(args: argparse.Namespace) -> int:
         raise tomlio.ConfigError("--nodes", f"must be >= 2, got {nodes}")
     conv = solve_convex(problem, max(nodes, 100) if args.model == "6dof" else nodes)
     out = {"model": args.model, "nodes": nodes, **_inputs(problem)}
-    out["bound"] = {"status": conv.status, "fuel_kg": _nan_to_none(conv.fuel_kg),
-                    "lower_fuel_kg": _nan_to_none(conv.lower_fuel_kg),
-                    "upper_fuel_kg": _nan_to_none(conv.upper_fuel_kg),
-                    "tf_s": _nan_to_none(conv.tf_s), "solve_time_s": conv.solve_time_s,
-                    "n_solves": conv.n_solves, "reason": conv.reason}
+    out["bound"] = _bound(conv)
     m0 = problem.m0_kg
     print(f"scenario {problem.scenario.name}, vehicle {problem.vehicle.name}, model {args.model}, "
           f"{nodes} nodes")
@@ -85,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_NO_SOLUTION
     if args.model == "3dof":
         ref = solve_3dof(problem, nodes, args.guess, convex=conv)
+        conv = conv.at_final_time(ref.tf_s)
+        out["bound"] = _bound(conv)
     else:
         ref = solve_6dof(problem, nodes)
     out.update(status=ref.status, ipopt_status=ref.ipopt_status, fuel_kg=_nan_to_none(

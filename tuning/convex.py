@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import cvxpy as cp
 import numpy as np
@@ -85,6 +85,22 @@ class ConvexSolution:
     """[kg] fuel of the conservative problem's landing: an upper bound."""
     tf_window_s: tuple[float, float] = (math.nan, math.nan)
     """[s] feasible final times of the relaxed problem found by the search."""
+    bracket: object = field(default=None, repr=False, compare=False)
+    """The compiled programs (:class:`tuning.tfsearch.ConvexBracket`), for :meth:`at_final_time`."""
+
+    def at_final_time(self, tf_s: float) -> ConvexSolution:
+        """Return the bracket with the relaxed problem also solved at ``tf_s``.
+
+        The relaxed optimum is a minimum over the final time, searched to a tolerance; where the
+        fuel has a kink in ``tf`` (a bang-bang switch on a node) the search can end a hair
+        above it. Solved at the final time of an IPOPT solution, the relaxation is below that
+        solution's fuel by construction; ``lower_fuel_kg`` becomes the least of the two.
+        """
+        if not self.ok or self.bracket is None or not math.isfinite(tf_s):
+            return self
+        value = self.bracket.solve("lower", float(tf_s))
+        return replace(self, lower_fuel_kg=min(self.lower_fuel_kg, value),
+                       n_solves=self.n_solves + 1)
 
     @property
     def ok(self) -> bool:
@@ -121,6 +137,7 @@ class ConvexLanding:
             "c": cp.Parameter(n + 1, nonneg=True), "cz0": cp.Parameter(n + 1),
             "b2": cp.Parameter(n + 1, nonneg=True), "b2c": cp.Parameter(n + 1),
             "lnmdry": cp.Parameter(), "wdir": cp.Parameter(2), "wr0": cp.Parameter(),
+            "q": cp.Parameter(n, nonneg=True),
         }
         r, v = cp.Variable((3, n + 1)), cp.Variable((3, n + 1))
         u, z, s = cp.Variable((3, n + 1)), cp.Variable(n + 1), cp.Variable(n + 1)
@@ -134,12 +151,24 @@ class ConvexLanding:
             slacks.append(cp.sum(e))
             return e
 
-        cons = [
-            r[:, 0] == p["r0"], v[:, 0] == p["v0"], z[0] == p["lnm0"],
-            v[:, 1:] == v[:, :-1] + dt / 2 * (u[:, :-1] + u[:, 1:]) + dt * np.tile(g, (n, 1)).T,
-            r[:, 1:] == r[:, :-1] + dt * v[:, :-1] + dt2 * np.tile(g / 2, (n, 1)).T
-            + dt2 * (u[:, :-1] / 3 + u[:, 1:] / 6),
-            z[1:] == z[:-1] - self.alpha * dt / 2 * (s[:-1] + s[1:]),
+        G = np.tile(g, (n, 1)).T
+        cons = [r[:, 0] == p["r0"], v[:, 0] == p["v0"], z[0] == p["lnm0"]]
+        if kind == "upper":  # first-order hold of u = T/m
+            cons += [
+                v[:, 1:] == v[:, :-1] + dt / 2 * (u[:, :-1] + u[:, 1:]) + dt * G,
+                r[:, 1:] == r[:, :-1] + dt * v[:, :-1] + dt2 * G / 2
+                + dt2 * (u[:, :-1] / 3 + u[:, 1:] / 6),
+                z[1:] == z[:-1] - self.alpha * dt / 2 * (s[:-1] + s[1:]),
+            ]
+        else:  # the interval mean of T/m under a thrust held over the interval (module doc)
+            e = cp.Variable((3, n))
+            cons += [
+                v[:, 1:] == v[:, :-1] + dt * u[:, :-1] + dt * G,
+                r[:, 1:] == r[:, :-1] + dt * v[:, :-1] + dt2 / 2 * (u[:, :-1] + G) + e,
+                cp.norm(e, 2, axis=0) <= cp.multiply(p["q"], s[:-1]),
+                z[1:] == z[:-1] - self.alpha * dt * s[:-1],
+            ]
+        cons += [
             cp.norm(u, 2, axis=0) <= s,
             p["a1c"] - cp.multiply(p["a1"], z) + cp.square(cp.multiply(p["c"], z) - p["cz0"])
             <= s,
@@ -211,25 +240,47 @@ class ConvexLanding:
         mlo = np.maximum(self.m0 - self.alpha * self.rho2 * t, mdry)
         mhi = np.maximum(self.m0 - self.alpha * self.rho1 * t, mdry)
         zlo, zhi = np.log(mlo), np.log(mhi)
-        elo, ehi = 1.0 / mlo, 1.0 / mhi
+        elo = 1.0 / mlo
         p["zlo"].value, p["zhi"].value = zlo, zhi
-        # lower thrust bound: rho1 e^-z >= tangent at zlo (relaxed), or its quadratic Taylor
-        # expansion, >= rho1 e^-z for z >= zlo (conservative)
-        p["a1"].value = self.rho1 * elo
-        p["a1c"].value = self.rho1 * elo * (1.0 + zlo)
-        quad = np.sqrt(self.rho1 * elo / 2.0) if self.kind == "upper" else np.zeros(n + 1)
-        p["c"].value, p["cz0"].value = quad, quad * zlo
-        # upper thrust bound: rho2 e^-z <= chord on [zlo, zhi] (relaxed), >= tangent at zlo
-        # (conservative)
-        width = zhi - zlo
-        if self.kind == "upper":
-            slope = self.rho2 * elo
-        else:
-            safe = np.where(width > 1e-12, width, 1.0)
-            slope = np.where(width > 1e-12, self.rho2 * (elo - ehi) / safe, self.rho2 * elo)
-        p["b2"].value = slope
-        p["b2c"].value = self.rho2 * elo + slope * zlo
         p["lnmdry"].value = math.log(mdry)
+        p["q"].value = np.zeros(n)
+        if self.kind == "upper":
+            # lower thrust bound: the quadratic Taylor expansion at zlo, >= rho1 e^-z for
+            # z >= zlo; upper: the tangent at zlo, <= rho2 e^-z
+            p["a1"].value = self.rho1 * elo
+            p["a1c"].value = self.rho1 * elo * (1.0 + zlo)
+            quad = np.sqrt(self.rho1 * elo / 2.0)
+            p["c"].value, p["cz0"].value = quad, quad * zlo
+            p["b2"].value = self.rho2 * elo
+            p["b2c"].value = self.rho2 * elo * (1.0 + zlo)
+            return
+        # held thrust T over an interval from mass m = e^z: the mean of |T|/m is
+        # phi(z) = -ln(1 - |T| a dt e^-z) / (a dt), convex and decreasing in z; its tangent at
+        # zlo is below phi (lower thrust bound), its chord on [zlo, zhi] above (upper)
+        adt = self.alpha * dt
+
+        def phi(rho, zz):
+            return -np.log1p(-np.minimum(rho * adt * np.exp(-zz), 1.0 - 1e-12)) / adt
+
+        def dphi(rho, zz):
+            e = rho * np.exp(-zz)
+            return -e / (1.0 - np.minimum(e * adt, 1.0 - 1e-12))
+
+        p["a1"].value = -dphi(self.rho1, zlo)
+        p["a1c"].value = phi(self.rho1, zlo) + p["a1"].value * zlo
+        p["c"].value, p["cz0"].value = np.zeros(n + 1), np.zeros(n + 1)
+        width = zhi - zlo
+        safe = np.where(width > 1e-12, width, 1.0)
+        slope = np.where(width > 1e-12, (phi(self.rho2, zlo) - phi(self.rho2, zhi)) / safe,
+                         -dphi(self.rho2, zlo))
+        p["b2"].value = slope
+        p["b2c"].value = phi(self.rho2, zlo) + slope * zlo
+        # position: the thrust's displacement over an interval is (1 - delta) mean(T/m) dt^2/2
+        # with 0 <= delta <= b dt (1 + b dt) / (6 (1 - b dt)), b = |T| / (v_e m) the relative
+        # mass flow (series of int (dt - s) / (1 - b s) ds); the relaxed problem allows any
+        # displacement error within that ball
+        bdt = np.minimum(self.rho2 * adt / mlo[:-1], 0.5)
+        p["q"].value = bdt * (1.0 + bdt) / (6.0 * (1.0 - bdt)) * dt * dt / 2.0
 
     def expand_upper_at(self, z: np.ndarray) -> None:
         """Conservative problem: put the tangent of ``ρ2 e^{-z}`` at ``z`` (after a solve).

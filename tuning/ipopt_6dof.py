@@ -32,9 +32,15 @@ import time
 
 import casadi as ca
 import numpy as np
-
-from marsbrake.dynamics import Q_LB_UPRIGHT, layout, rigid_body_6dof, rk4_step_function, tilted_attitude
+from marsbrake.dynamics import (
+    Q_LB_UPRIGHT,
+    layout,
+    rigid_body_6dof,
+    rk4_step_function,
+    tilted_attitude,
+)
 from marsbrake.dynamics.frames import quat_multiply
+
 from marsbrake.tomlio import ConfigError
 
 from .ipopt_3dof import (

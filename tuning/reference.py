@@ -95,10 +95,9 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
     conv = solve_convex(problem, n3)
     if not conv.ok:
         raise NoSolution(conv.status, conv.reason)
-    bound = {"lower_fuel_kg": conv.lower_fuel_kg, "upper_fuel_kg": conv.upper_fuel_kg,
-             "tf_s": conv.tf_s}
     if model == "3dof":
         ref = solve_3dof(problem, nodes, convex=conv, nlp=transcription(problem, nodes))
+        conv = conv.at_final_time(ref.tf_s)
     else:
         from .ipopt_6dof import solve_6dof
 
@@ -106,5 +105,6 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
     if not ref.ok:
         raise NoSolution(ref.status, f"IPOPT did not converge ({ref.iterations} iterations, "
                          f"guess {ref.initial_guess})")
-    ref.extra["bound"] = bound
+    ref.extra["bound"] = {"lower_fuel_kg": conv.lower_fuel_kg,
+                          "upper_fuel_kg": conv.upper_fuel_kg, "tf_s": conv.tf_s}
     return ref

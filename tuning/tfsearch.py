@@ -212,7 +212,7 @@ def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3, refin
         traj["thrust_L_N"], time.perf_counter() - start, br.n_solves,
         lower_fuel_kg=lower[best], upper_fuel_kg=fuel if math.isfinite(upper[t_up]) else math.nan,
         tf_window_s=(min(t for t in lower if math.isfinite(lower[t])),
-                     max(t for t in lower if math.isfinite(lower[t]))),
+                     max(t for t in lower if math.isfinite(lower[t]))), bracket=br,
     )
 
 

@@ -13,7 +13,8 @@ def solved():
         if (name, nodes) not in cache:
             pr = load_problem(name)
             conv = solve_convex(pr, nodes)
-            cache[name, nodes] = (pr, conv, solve_3dof(pr, nodes, convex=conv))
+            ref = solve_3dof(pr, nodes, convex=conv)
+            cache[name, nodes] = (pr, conv.at_final_time(ref.tf_s), ref)
         return cache[name, nodes]
 
     return get

@@ -44,7 +44,8 @@ def solved100():
         if name not in cache:
             pr = CASES[name].problem
             conv = solve_convex(pr, 100)
-            cache[name] = (conv, solve_3dof(pr, 100, convex=conv))
+            ref = solve_3dof(pr, 100, convex=conv)
+            cache[name] = (conv.at_final_time(ref.tf_s), ref)
         return cache[name]
 
     return get

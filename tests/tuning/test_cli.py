@@ -35,7 +35,10 @@ def test_json_keys(tmp_path):
     for k in ("status", "fuel_kg", "tf_s", "solve_time_s", "iterations"):
         assert k in d
     assert d["status"] == "optimal"
-    assert set(d["bound"]) >= {"status", "fuel_kg", "solve_time_s"}
+    assert set(d["bound"]) >= {"status", "fuel_kg", "solve_time_s", "lower_fuel_kg",
+                               "upper_fuel_kg"}
+    assert d["bound"]["lower_fuel_kg"] <= d["fuel_kg"] <= d["bound"]["upper_fuel_kg"]
+    assert d["fuel_vs_bound_percent"] >= 0.0
     assert set(d["vehicle"]) >= {"wet_mass_kg", "dry_mass_kg", "thrust_min_N", "thrust_max_N",
                                  "exhaust_velocity_m_s", "gravity_m_s2", "max_tilt_deg"}
     assert set(d["scenario"]) >= {"r0_m", "v0_m_s", "vf_m_s", "withdrawal_min_m"}
@@ -67,6 +70,8 @@ def test_too_little_fuel_reason(tmp_path):
     ("speed_max_m_s = nan", "speed_max_m_s"),
     ("bogus_key = 1.0", "bogus_key"),
     ("max_tilt_deg = -5.0", "max_tilt_deg"),
+    ("max_tilt_deg = 181.0", "max_tilt_deg"),
+    ("glide_slope_deg = 60.0\npinpoint = true\ntarget_xy_m = [800.0, 0.0]", "glide_slope_deg"),
 ])
 def test_bad_scenario_exit_2(tmp_path, capsys, extra, key):
     p = _write(tmp_path, 600.0, -30.0, extra)
@@ -111,3 +116,59 @@ def test_ipopt_not_converged_exit_3_with_its_own_status(tmp_path, monkeypatch, c
     assert d["status"] != "optimal"
     assert d["fuel_kg"] is None or d["fuel_kg"] != d["fuel_kg"]  # no fuel figure is reported
     assert "Maximum_Iterations_Exceeded" in capsys.readouterr().out
+
+
+def test_throttle_to_zero_and_no_pointing_limit(tmp_path, capsys):
+    """thrust_min_N = 0 and max_tilt_deg = 180 (no pointing limit) are valid input."""
+    _write(tmp_path, 800.0, -40.0, 'max_tilt_deg = 180.0\nvehicle = "v.toml"')
+    (tmp_path / "v.toml").write_text(
+        'name = "v"\nwet_mass_kg = 1500.0\ndry_mass_kg = 1200.0\nisp_s = 300.0\n'
+        'gravity_m_s2 = 3.711\n[thrust]\nthrust_min_N = 0.0\nthrust_max_N = 16000.0\n')
+    out = tmp_path / "o.json"
+    assert main(["optimal", "--scenario", str(tmp_path / "s.toml"), "--nodes", "50",
+                 "--json", str(out)]) == EXPECTED["exit_ok"]
+    d = json.loads(out.read_text())
+    assert d["vehicle"]["thrust_min_N"] == 0.0 and d["vehicle"]["max_tilt_deg"] == 180.0
+    assert d["bound"]["lower_fuel_kg"] <= d["fuel_kg"] <= d["bound"]["upper_fuel_kg"]
+    assert "within the bracket" in capsys.readouterr().out
+
+
+def test_negative_thrust_min_exit_2(tmp_path, capsys):
+    _write(tmp_path, 800.0, -40.0, 'vehicle = "v.toml"')
+    (tmp_path / "v.toml").write_text(
+        'name = "v"\nwet_mass_kg = 1500.0\ndry_mass_kg = 1200.0\nisp_s = 300.0\n'
+        'gravity_m_s2 = 3.711\n[thrust]\nthrust_min_N = -1.0\nthrust_max_N = 16000.0\n')
+    assert main(["optimal", "--scenario", str(tmp_path / "s.toml")]) == EXPECTED["exit_bad_input"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "thrust_min_N" in err[0]
+
+
+def test_package_entry_point():
+    from marsbrake.tuning.reference import NoSolution, transcription
+
+    import marsbrake as mb
+
+    ref = mb.optimal("paper-worst", nodes=50)
+    assert ref.ok and ref.extra["bound"]["lower_fuel_kg"] <= ref.fuel_kg
+    assert ref.fuel_kg <= ref.extra["bound"]["upper_fuel_kg"]
+    # the transcription is built once per structure: another start reuses it
+    pr = load_problem("paper-worst")
+    import dataclasses
+
+    moved = dataclasses.replace(pr, scenario=dataclasses.replace(pr.scenario,
+                                                                 r0_m=(0.0, 0.0, 700.0)))
+    assert transcription(moved, 50) is transcription(pr, 50)
+    assert mb.optimal(moved, nodes=50).fuel_kg != ref.fuel_kg
+    import matplotlib
+
+    matplotlib.use("Agg")
+    assert ref.plot() is not None
+    low = _scenario_object(EXPECTED["infeasible_height_m"], -EXPECTED["infeasible_speed_m_s"])
+    with pytest.raises(NoSolution, match="altitude"):
+        mb.optimal(low, nodes=40)
+
+
+def _scenario_object(h, v):
+    from marsbrake.tuning.problem import Scenario, make_problem
+
+    return make_problem(Scenario("low", (0.0, 0.0, h), (0.0, 0.0, v)))
