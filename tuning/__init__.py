@@ -1,7 +1,10 @@
-"""Optimisation: fuel-optimal reference trajectories and their convex lower bound.
+"""Optimisation: fuel-optimal reference trajectories and their certified convex bracket.
 
+* :mod:`tuning.reference` - the entry point, ``optimal(problem)`` (``marsbrake.optimal``);
 * :mod:`tuning.problem` - generic powered-descent vehicle and scenario (TOML), the problem;
-* :mod:`tuning.convex` - lossless convexification (cvxpy + Clarabel) with a search on tf;
+* :mod:`tuning.convex` - lossless convexification (cvxpy + Clarabel): the relaxed (lower bound)
+  and conservative (upper bound) programs;
+* :mod:`tuning.tfsearch` - the search on the final time (feasible window, then fuel);
 * :mod:`tuning.ipopt_3dof`, :mod:`tuning.ipopt_6dof` - IPOPT references on the models of
   :mod:`dynamics`;
 * :mod:`tuning.resimulate` - open-loop replay through the numeric models;
@@ -19,11 +22,14 @@ from .problem import (
     load_problem,
     make_problem,
 )
+from .reference import NoSolution, optimal
 from .resimulate import ResimulationReport, resimulate
+from .tfsearch import ConvexBracket, search_tf
 
 __all__ = [
-    "V_CPC_DEFAULT_M_S", "ConvexLanding", "ConvexSolution", "DescentProblem", "DescentVehicle",
-    "Ipopt3Dof", "Ipopt6Dof", "ReferenceSolution", "ResimulationReport", "Scenario",
-    "analytic_guess", "convex_guess", "load_problem", "make_problem", "resimulate",
-    "solve_3dof", "solve_6dof", "solve_convex",
+    "V_CPC_DEFAULT_M_S", "ConvexBracket", "ConvexLanding", "ConvexSolution", "DescentProblem",
+    "DescentVehicle", "Ipopt3Dof", "Ipopt6Dof", "NoSolution", "ReferenceSolution",
+    "ResimulationReport", "Scenario", "analytic_guess", "convex_guess", "load_problem",
+    "make_problem", "optimal", "resimulate", "search_tf", "solve_3dof", "solve_6dof",
+    "solve_convex",
 ]

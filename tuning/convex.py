@@ -2,18 +2,23 @@
 
 Lossless convexification (Açıkmeşe & Ploen 2007, Blackmore, Açıkmeşe & Scharf 2010): with
 ``u = T/m``, ``σ ≥ |u|``, ``z = ln m``, the thrust set ``ρ1 ≤ |T| ≤ ρ2`` becomes
-``ρ1 e^{-z} ≤ σ ≤ ρ2 e^{-z}``, ``|u| ≤ σ``, pointing ``u_z ≥ σ cos θ_max``, ``dz/dt = -α σ``;
-dynamics exact for ``u`` linear between nodes (first-order hold). ``e^{-z}`` is convex, so its
-two bounds are written twice, on ``z ∈ [z_lo(t), z_hi(t)]`` (``z_lo = ln(m0 - α ρ2 t)``,
-``z_hi = ln(m0 - α ρ1 t)``, the lightest and heaviest possible mass):
+``ρ1 e^{-z} ≤ σ ≤ ρ2 e^{-z}``, ``|u| ≤ σ``, pointing ``u_z ≥ σ cos θ_max``, ``dz/dt = -α σ``.
+The bounds are functions of ``z`` that are convex, so they are written twice, on
+``z ∈ [z_lo(t), z_hi(t)]`` (``z_lo = ln(m0 - α ρ2 t)``, ``z_hi = ln(m0 - α ρ1 t)``, the
+lightest and heaviest possible mass):
 
-* **relaxed** (``kind="lower"``): ``σ ≥`` the tangent of ``ρ1 e^{-z}`` at ``z_lo`` (below the
-  curve everywhere) and ``σ ≤`` the chord of ``ρ2 e^{-z}`` between ``z_lo`` and ``z_hi``
-  (above the curve on that interval). Every landing of the exact problem is feasible here, so its
-  optimum is a lower bound of the fuel (on the grid).
-* **conservative** (``kind="upper"``): ``σ ≥ ρ1 e^{-z_lo}(1 - δ + δ²/2)`` with ``δ = z - z_lo
-  ≥ 0`` (above ``ρ1 e^{-z}``) and ``σ ≤`` the tangent of ``ρ2 e^{-z}`` at ``z_lo`` (below it).
-  Every solution is a landing that meets the exact thrust bounds at the nodes: an upper bound.
+* **relaxed** (``kind="lower"``), on the transcription of the IPOPT problem (thrust held over
+  each interval): ``u_k`` is the interval mean of ``T/m``, so that the velocity step
+  ``dt u_k`` and the mass step ``z_{k+1} = z_k - α dt σ_k`` (Tsiolkovsky) are exact; the mean
+  is ``φ(z_k) = -ln(1 - |T| α dt e^{-z_k}) / (α dt)``, convex in ``z_k``: ``σ ≥`` its tangent
+  at ``z_lo`` for ``ρ1`` (below the curve everywhere) and ``σ ≤`` its chord on ``[z_lo, z_hi]``
+  for ``ρ2`` (above the curve there); the position step allows the displacement error of a
+  mean thrust (a ball of radius ``b dt (1 + b dt) / (6 (1 - b dt)) σ dt²/2``). Every landing of
+  the held-thrust problem is feasible here: its optimum is a lower bound of the fuel.
+* **conservative** (``kind="upper"``), first-order hold of ``u``: ``σ ≥ ρ1 e^{-z_lo}(1 - δ +
+  δ²/2)`` with ``δ = z - z_lo ≥ 0`` (above ``ρ1 e^{-z}``) and ``σ ≤`` the tangent of
+  ``ρ2 e^{-z}`` at ``z_lo`` (below it). Every solution is a landing that meets the exact
+  thrust bounds at the nodes: an upper bound.
 * **elastic** (``kind="elastic"``): the relaxed problem with every state constraint (height,
   glide slope, speed, touchdown, propellant, withdrawal) softened by a slack whose sum is
   minimised: zero exactly when the relaxed problem is feasible at that final time, continuous in

@@ -9,11 +9,13 @@ search, within the hard range of :func:`tuning.problem.tf_bounds` (no landing li
    elastic problem (the relaxed one with softened state constraints, the slack minimised) is
    minimised over ``tf``: its optimum is zero exactly on the feasible window and continuous
    outside, so that it leads to a window narrower than the scan's spacing;
-2. bisection on feasibility for both ends of the window ``[ta, tb]`` (feasibility is taken to be
-   an interval in ``tf``);
+2. around the best point of the scan, bisection on feasibility for the ends of the window
+   ``[ta, tb]`` where a neighbour is infeasible (feasibility is taken to be an interval in
+   ``tf``);
 3. golden-section search of the relaxed fuel on ``[ta, tb]`` (unimodal in ``tf`` for this
    problem class, Blackmore et al. 2010, sec. V), then one parabolic step through the three best
-   points: the least value is the **lower bound**;
+   points: the least value is the **lower bound** (also solved at the IPOPT final time,
+   :meth:`tuning.convex.ConvexSolution.at_final_time`, where the fuel has a kink in ``tf``);
 4. the conservative problem at that final time (golden section on its own fuel when it is
    infeasible there): its landing is the **upper bound** and the IPOPT initial guess.
 
