@@ -12,7 +12,8 @@ problems here (same TOML files). Rows:
 * the issue's cases (glide slope at 100/150/200 nodes, normalised units, the narrow window):
   status and iterations.
 
-Run: ``.venv/bin/python benchmarks/optimal.py [--repeats N] [--baseline REV]``
+Run: ``.venv/bin/python benchmarks/optimal.py [--repeats N] [--baseline REV]``; with
+``--case-table`` it prints the case library's table of ``docs/optimal.md`` instead.
 """
 
 from __future__ import annotations
@@ -149,6 +150,33 @@ def case_status(pkg, tmp: Path, name: str, nodes: int) -> str:
     return f"{ref.status[:20]} it {ref.iterations} fuel {fuel} ({time.perf_counter() - t0:.1f} s)"
 
 
+def case_table() -> None:
+    """Print the Markdown table of the case library (``tests/tuning/case_library.py``)."""
+    sys.path.insert(0, str(ROOT / "tests" / "tuning"))
+    from case_library import case_library
+    from marsbrake.tuning.convex import solve_convex
+    from marsbrake.tuning.ipopt_3dof import solve_3dof
+
+    print("| case | nodes | lower [kg] | IPOPT [kg] | upper [kg] | expected | IPOPT iterations "
+          "(convex / analytic guess) | tf [s] |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for c in case_library():
+        for n in (100, 200):
+            cv = solve_convex(c.problem, n)
+            if not cv.ok:
+                if n == 100:
+                    print(f"| {c.name} | {n} | infeasible: {cv.reason[:60]}... | | | | | |")
+                continue
+            r = solve_3dof(c.problem, n, "convex", convex=cv)
+            ra = solve_3dof(c.problem, n, "analytic")
+            cv = cv.at_final_time(r.tf_s)
+            inside = cv.lower_fuel_kg <= r.fuel_kg <= cv.upper_fuel_kg
+            print(f"| {c.name} | {n} | {cv.lower_fuel_kg:.5g} | {r.fuel_kg:.6g} | "
+                  f"{cv.upper_fuel_kg:.5g} | {c.fuel_kg:.6g} ± {c.tol_kg:.2g} | "
+                  f"{r.iterations} / {ra.iterations} | {r.tf_s:.4g} |"
+                  + ("" if inside else " OUTSIDE"), flush=True)
+
+
 def main() -> None:
     """Run both, print the table."""
     ap = argparse.ArgumentParser()
@@ -156,8 +184,13 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper-worst")
     ap.add_argument("--baseline", default="e90ac6c")
     ap.add_argument("--no-cases", action="store_true", help="skip the issue's cases")
+    ap.add_argument("--case-table", action="store_true",
+                    help="only print the case library's table (docs/optimal.md)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
+    if args.case_table:
+        case_table()
+        return
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         old = load_baseline(args.baseline, tmp)

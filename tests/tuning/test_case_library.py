@@ -131,3 +131,13 @@ def test_resolve_new_state_without_rebuild():
     assert np.allclose(again.states[0, :3], r0)
     # withdrawal measured from the new initial position
     assert again.states[-1, 0] - r0[0] >= pr.scenario.withdrawal_min_m - 1e-6
+
+
+def test_search_finds_a_window_narrower_than_the_scan():
+    """A 3-point scan of [t_lo, t_hi] misses the 1-D landing's window (1.415-1.675 time units of
+    34.7 s): the elastic problem leads to it, and the optimum is that of the full search."""
+    pr = CASES["meditch-physical"].problem
+    coarse = solve_convex(pr, 60, scan=3)
+    full = solve_convex(pr, 60)
+    assert coarse.ok and full.ok
+    assert abs(coarse.lower_fuel_kg - full.lower_fuel_kg) <= 1e-3 * full.lower_fuel_kg
