@@ -1,15 +1,18 @@
 """IPOPT fuel-optimal reference on the 3-DoF point-mass model of :mod:`dynamics` (CasADi, MUMPS).
 
 Transcription: multiple shooting on ``nodes`` intervals of equal length ``tf / nodes`` (free
-final time), one RK4 step (:func:`dynamics.rk4_step_function`) of
-:func:`dynamics.point_mass_3dof` per interval, thrust held constant over each interval.
-Constraints: ``T_min ≤ |T| ≤ T_max``; tilt of T from the vertical ``≤ max_tilt``; optional tilt
+final time), one RK4 step (:func:`dynamics.rk4_step_function`) per interval of
+:func:`dynamics.point_mass_3dof` with the thrust magnitude Γ as a control
+(:func:`point_mass_with_magnitude`), thrust held constant over each interval. Constraints:
+``T_min² ≤ |T|² ≤ Γ²``, ``Γ ≤ T_max``; tilt of T from the vertical ``≤ max_tilt``; optional tilt
 rate (angle between successive thrust directions ``≤ W_max dt``) and thrust-magnitude rate;
 ``h ≥ 0``, ``m ≥ m_dry``; optional glide-slope cone, speed limit and withdrawal (along the same
 direction as :mod:`tuning.convex`); touchdown at ``h = 0`` within the touchdown velocity bounds.
+Every constraint is smooth (:mod:`tuning.path_constraints`); variables are scaled by the physics
+of the problem (:func:`tuning.problem.characteristic_scales`).
 
-The initial guess is part of the solver: the convex solution (default) or an analytic
-constant-jerk profile (:func:`analytic_guess`).
+The initial guess is part of the solver: the conservative convex solution (default) or an
+analytic constant-jerk profile (:func:`analytic_guess`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 from marsbrake.dynamics import point_mass_3dof, rk4_step_function
 
 from .convex import ConvexSolution
+from .path_constraints import add_pointing_constraint, add_translational_constraints
 from .problem import DescentProblem, characteristic_scales, tf_bounds
 
 STATE_NAMES_3DOF = ("x_L_m", "y_L_m", "z_L_m", "vx_L_m_s", "vy_L_m_s", "vz_L_m_s", "mass_kg")
@@ -163,23 +167,6 @@ def convex_guess(problem: DescentProblem, conv: ConvexSolution, nodes: int) -> G
     sm = (s[:-1] + s[1:]) / 2
     thrust = np.column_stack([np.interp(sm, s_c, conv.thrust_L_N[:, i]) for i in range(3)])
     return Guess(conv.tf_s, states, _clip_thrust(problem, thrust), "convex")
-
-
-def add_pointing_constraint(add, uk, gk, max_tilt_rad: float) -> None:
-    """Thrust within ``max_tilt_rad`` of the vertical, smooth at zero thrust.
-
-    ``u_z >= 0`` and ``u_x² + u_y² <= tan²θ u_z²`` for θ < 90°, ``u_z >= 0`` for θ = 90°,
-    ``u_z >= Γ cos θ`` for 90° < θ < 180° (``Γ = |u|`` at the optimum), nothing for 180°. ``uk``
-    is the scaled thrust, ``gk`` its scaled magnitude variable Γ.
-    """
-    if max_tilt_rad >= math.pi:
-        return
-    if max_tilt_rad <= math.pi / 2 + 1e-12:
-        add(uk[2], 0.0, ca.inf)
-    if max_tilt_rad < math.pi / 2 - 1e-12:
-        add(uk[0] ** 2 + uk[1] ** 2 - math.tan(max_tilt_rad) ** 2 * uk[2] ** 2, -ca.inf, 0.0)
-    elif max_tilt_rad > math.pi / 2 + 1e-12:
-        add(uk[2] - math.cos(max_tilt_rad) * gk, 0.0, ca.inf)
 
 
 def point_mass_with_magnitude(veh) -> ca.Function:
@@ -383,34 +370,3 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
                    f"after {ref.iterations} iterations)",
                    iterations=retry.iterations + ref.iterations,
                    solve_time_s=retry.solve_time_s + ref.solve_time_s)
-
-
-def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: float,
-                                  r0=None) -> None:
-    """Glide slope, speed limit, touchdown horizontal speed and withdrawal on the node states.
-
-    Shared by the 3-DoF and 6-DoF transcriptions: in both, rows 0:3 of ``X`` are the position
-    and rows 3:6 the velocity in the landing frame. ``add(expr, lb, ub)`` appends a constraint;
-    ``L`` [m] scales lengths; ``r0`` the initial position (a symbol for re-solves; the
-    scenario's when None). The glide-slope cone is written smoothly,
-    ``tan²γ (dx² + dy²) <= z²`` with ``z >= 0`` (a bound of the height): the square root of the
-    horizontal distance is not differentiable at the apex.
-    """
-    sc = problem.scenario
-    target = ca.DM(sc.target_xy_m) if sc.pinpoint else X[0:2, n]
-    r0 = ca.DM(sc.r0_m) if r0 is None else r0
-    if sc.glide_slope_rad > 0:
-        tg2 = math.tan(sc.glide_slope_rad) ** 2
-        for k in range(1, n):
-            d2 = ca.sumsqr(X[0:2, k] - target) / L**2
-            add(tg2 * d2 - (X[2, k] / L) ** 2, -ca.inf, 0.0)
-    if sc.speed_max_m_s > 0:
-        for k in range(1, n + 1):
-            add(ca.sumsqr(X[3:6, k]) / sc.speed_max_m_s**2, -ca.inf, 1.0)
-    vh_max = problem.vf_bounds_m_s[0]
-    if vh_max > 0:
-        add(ca.sumsqr(X[3:5, n]) / vh_max**2, -ca.inf, 1.0)
-    if sc.withdrawal_min_m > 0:
-        d = problem.withdrawal_direction
-        add((d[0] * (X[0, n] - r0[0]) + d[1] * (X[1, n] - r0[1])) / L,
-            sc.withdrawal_min_m / L, ca.inf)

@@ -43,13 +43,8 @@ from marsbrake.dynamics.frames import quat_multiply
 
 from marsbrake.tomlio import ConfigError
 
-from .ipopt_3dof import (
-    IPOPT_OPTIONS,
-    ReferenceSolution,
-    add_translational_constraints,
-    failed_reference,
-    solve_3dof,
-)
+from .ipopt_3dof import IPOPT_OPTIONS, ReferenceSolution, failed_reference, solve_3dof
+from .path_constraints import add_translational_constraints
 from .problem import DescentProblem, characteristic_scales, tf_bounds
 
 CONTROL_NAMES_6DOF = ("tcd_rate_rad_s", "tcc1_rate_rad_s", "tcc2_rate_rad_s",

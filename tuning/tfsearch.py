@@ -146,7 +146,10 @@ def search_tf(br: ConvexBracket, scan: int = 12, tf_rel_tol: float = 2e-3, refin
     tf_rel_tol
         Tolerance of the bisections and of the golden section, relative to the best time.
     refine
-        Re-expansions of the conservative problem at its own solution (each one no worse).
+        Re-expansions of the conservative problem at its own solution (each one no worse). Off
+        by default: the refined upper bound can pass below the IPOPT optimum, which lives on
+        another transcription (held thrust): 51.2499 kg against IPOPT's 51.2518 kg on
+        ``paper-worst``.
 
     Returns
     -------
