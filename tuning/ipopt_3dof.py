@@ -362,10 +362,12 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
     else:
         raise ValueError(f"guess: must be 'convex' or 'analytic', got {guess!r}")
     nlp = nlp or Ipopt3Dof(problem, nodes)
-    ref = nlp.solve(g)
+    sc = problem.scenario
+    start = {"r0_m": sc.r0_m, "v0_m_s": sc.v0_m_s, "m0_kg": problem.m0_kg}  # nlp may be shared
+    ref = nlp.solve(g, **start)
     if ref.ok or guess != "convex":
         return ref
-    retry = nlp.solve(analytic_guess(problem, nodes))
+    retry = nlp.solve(analytic_guess(problem, nodes), **start)
     return replace(retry, initial_guess=f"analytic (from the convex guess: {ref.ipopt_status} "
                    f"after {ref.iterations} iterations)",
                    iterations=retry.iterations + ref.iterations,

@@ -14,7 +14,7 @@ import dataclasses
 from pathlib import Path
 
 from .convex import solve_convex
-from .ipopt_3dof import Ipopt3Dof, ReferenceSolution, solve_3dof
+from .ipopt_3dof import Ipopt3Dof, ReferenceSolution, analytic_guess, solve_3dof
 from .problem import DescentProblem, load_problem
 
 DEFAULT_NODES = {"3dof": 100, "6dof": 40}
@@ -58,7 +58,7 @@ def transcription(problem: DescentProblem, nodes: int) -> Ipopt3Dof:
 
 
 def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
-            nodes: int | None = None) -> ReferenceSolution:
+            nodes: int | None = None, bracket: bool = True) -> ReferenceSolution:
     """Fuel-optimal reference landing with its certified convex bracket.
 
     Parameters
@@ -70,6 +70,11 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
         ``"3dof"`` (point mass) or ``"6dof"`` (rigid body with the drives, from the 3-DoF).
     nodes
         Time intervals (default 100 for 3-DoF, 40 for 6-DoF).
+    bracket
+        Solve the convex bracket first (its conservative landing is the IPOPT guess). False
+        (3-DoF only): IPOPT alone from the analytic guess on the built transcription, the cost
+        of one solve (~0.05 s on ``paper-worst``: a grid of initial states), no ``bound``; a
+        failure is then IPOPT's status, never "infeasible".
 
     Returns
     -------
@@ -91,6 +96,14 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
     nodes = nodes or DEFAULT_NODES[model]
     if nodes < 2:
         raise ValueError(f"nodes: must be >= 2, got {nodes}")
+    if not bracket and model == "3dof":
+        nlp = transcription(problem, nodes)
+        sc = problem.scenario
+        ref = nlp.solve(analytic_guess(problem, nodes), r0_m=sc.r0_m, v0_m_s=sc.v0_m_s,
+                        m0_kg=problem.m0_kg)
+        if not ref.ok:
+            raise NoSolution(ref.status, f"IPOPT did not converge ({ref.iterations} iterations)")
+        return ref
     n3 = nodes if model == "3dof" else max(nodes, 100)
     conv = solve_convex(problem, n3)
     if not conv.ok:

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from marsbrake.studies.cli import main
 from marsbrake.tuning.convex import solve_convex
@@ -158,7 +159,13 @@ def test_package_entry_point():
     moved = dataclasses.replace(pr, scenario=dataclasses.replace(pr.scenario,
                                                                  r0_m=(0.0, 0.0, 700.0)))
     assert transcription(moved, 50) is transcription(pr, 50)
-    assert mb.optimal(moved, nodes=50).fuel_kg != ref.fuel_kg
+    again = mb.optimal(moved, nodes=50)
+    assert np.allclose(again.states[0, :3], moved.scenario.r0_m)
+    b = again.extra["bound"]
+    assert b["lower_fuel_kg"] <= again.fuel_kg <= b["upper_fuel_kg"]
+    fast = mb.optimal(moved, nodes=50, bracket=False)  # IPOPT alone on the built transcription
+    assert abs(fast.fuel_kg - again.fuel_kg) < 1e-6 * fast.fuel_kg
+    assert "bound" not in fast.extra
     import matplotlib
 
     matplotlib.use("Agg")
