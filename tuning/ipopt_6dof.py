@@ -82,10 +82,17 @@ def full_input(controls: np.ndarray, states: np.ndarray | None = None) -> np.nda
 
 
 class Ipopt6Dof:
-    """The 6-DoF NLP on ``nodes`` intervals, built once, solved per guess."""
+    """The 6-DoF NLP on ``nodes`` intervals, built once, solved per guess.
+
+    ``expand`` (SX expansion of the whole NLP) and ``jit`` (C code of the NLP functions, gcc
+    -O1) trade build time for solve time: on ``paper-worst`` (40 nodes, 4 substeps, shared
+    2-core machine) the default builds in 0.4 s and solves in 1.3-2.6 s, most of it in the
+    exact Hessian; ``jit=True`` builds in 237 s and solves in 1.1-1.3 s; ``expand=True`` builds
+    in 14 s and solves no faster.
+    """
 
     def __init__(self, problem: DescentProblem, nodes: int = 40, substeps: int = 4,
-                 expand: bool = False):
+                 expand: bool = False, jit: bool = False):
         vp = problem.vehicle.params
         if vp is None:
             raise ConfigError("vehicle", "the 6-DoF model needs a marsbrake rigid-body vehicle "
@@ -160,7 +167,11 @@ class Ipopt6Dof:
         self.bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.array(lbg), "ubg": np.array(ubg)}
         f = -X[layout.MASS, n] / problem.m0_kg + 1e-5 * reg
         nlp = {"x": w, "f": f, "g": ca.vertcat(*g)}
-        self.solver = ca.nlpsol("ipopt_6dof", "ipopt", nlp, {**IPOPT_OPTIONS, "expand": expand})
+        opts = {**IPOPT_OPTIONS, "expand": expand}
+        if jit:
+            opts.update(jit=True, compiler="shell", jit_cleanup=True,
+                        jit_options={"flags": ["-O1"], "verbose": False})
+        self.solver = ca.nlpsol("ipopt_6dof", "ipopt", nlp, opts)
 
     def guess_from_3dof(self, ref: ReferenceSolution) -> np.ndarray:
         """Return the decision vector built from a 3-DoF solution on the same grid.
