@@ -1,34 +1,41 @@
 """IPOPT fuel-optimal reference on the 3-DoF point-mass model of :mod:`dynamics` (CasADi, MUMPS).
 
 Transcription: multiple shooting on ``nodes`` intervals of equal length ``tf / nodes`` (free
-final time), one RK4 step (:func:`dynamics.rk4_step_function`) of
-:func:`dynamics.point_mass_3dof` per interval, thrust held constant over each interval.
-Constraints: ``T_min ≤ |T| ≤ T_max``; tilt of T from the vertical ``≤ max_tilt``; optional tilt
+final time), one RK4 step (:func:`dynamics.rk4_step_function`) per interval of
+:func:`dynamics.point_mass_3dof` with the thrust magnitude Γ as a control
+(:func:`point_mass_with_magnitude`), thrust held constant over each interval. Constraints:
+``T_min² ≤ |T|² ≤ Γ²``, ``Γ ≤ T_max``; tilt of T from the vertical ``≤ max_tilt``; optional tilt
 rate (angle between successive thrust directions ``≤ W_max dt``) and thrust-magnitude rate;
 ``h ≥ 0``, ``m ≥ m_dry``; optional glide-slope cone, speed limit and withdrawal (along the same
 direction as :mod:`tuning.convex`); touchdown at ``h = 0`` within the touchdown velocity bounds.
+Every constraint is smooth (:mod:`tuning.path_constraints`); variables are scaled by the physics
+of the problem (:func:`tuning.problem.characteristic_scales`).
 
-The initial guess is part of the solver: the convex solution (default) or an analytic
-constant-jerk profile (:func:`analytic_guess`).
+The initial guess is part of the solver: the conservative convex solution (default) or an
+analytic constant-jerk profile (:func:`analytic_guess`).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
-
 from marsbrake.dynamics import point_mass_3dof, rk4_step_function
 
 from .convex import ConvexSolution
-from .problem import DescentProblem, tf_bounds
+from .path_constraints import add_pointing_constraint, add_translational_constraints
+from .problem import DescentProblem, characteristic_scales, tf_bounds
 
 STATE_NAMES_3DOF = ("x_L_m", "y_L_m", "z_L_m", "vx_L_m_s", "vy_L_m_s", "vz_L_m_s", "mass_kg")
 CONTROL_NAMES_3DOF = ("Tx_L_N", "Ty_L_N", "Tz_L_N")
+
+ZERO_THRUST_EPS = 1e-6
+"""Smoothing of ``|T| <= Γ`` at zero thrust, ``sqrt(|T|² + ε²) - ε <= Γ`` (scaled by the hover
+thrust): it admits ``|T| <= Γ sqrt(1 + 2ε/Γ)``, 1e-6 of the hover thrust at most near hover."""
 
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
@@ -71,6 +78,16 @@ class ReferenceSolution:
     def nodes(self) -> int:
         """Number of intervals."""
         return len(self.controls)
+
+    def plot(self, ax=None):
+        """Draw the trajectory (height against horizontal distance) on ``ax``.
+
+        A new figure when ``ax`` is None; returns the axis (see
+        :func:`tuning.plotting.plot_trajectory`).
+        """
+        from .plotting import plot_trajectory
+
+        return plot_trajectory(self, ax)
 
 
 def failed_reference(model: str, status: str, ipopt_status: str, solve_time_s: float,
@@ -152,27 +169,55 @@ def convex_guess(problem: DescentProblem, conv: ConvexSolution, nodes: int) -> G
     return Guess(conv.tf_s, states, _clip_thrust(problem, thrust), "convex")
 
 
+def point_mass_with_magnitude(veh) -> ca.Function:
+    """Build ``f(x[7], w[4]) -> xdot[7]``, the point mass with a thrust-magnitude control.
+
+    :func:`dynamics.point_mass_3dof` with the mass flow of the thrust-magnitude variable
+    ``Γ = w[3]`` (``dm/dt = -Γ / v_e``) in place of ``-|T| / v_e``.
+
+    ``|T|`` is not differentiable at zero thrust (a throttle-to-zero engine); with ``|T|² <= Γ²``
+    the fuel-optimal ``Γ`` equals ``|T|`` and every expression stays smooth.
+    """
+    shim = SimpleNamespace(mars=SimpleNamespace(gravity_m_s2=veh.gravity_m_s2),
+                           exhaust_velocity_m_s=veh.exhaust_velocity_m_s)
+    f = point_mass_3dof(shim)
+    x, w = ca.SX.sym("x", 7), ca.SX.sym("u", 4)
+    xd = f(x, w[0:3])
+    return ca.Function("point_mass_3dof_gamma", [x, w],
+                       [ca.vertcat(xd[0:6], -w[3] / veh.exhaust_velocity_m_s)], ["x", "u"],
+                       ["xdot"])
+
+
 class Ipopt3Dof:
-    """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per guess."""
+    """The 3-DoF NLP on ``nodes`` intervals, built once (``casadi.nlpsol``), solved per state.
+
+    Controls per interval: the thrust vector and its magnitude Γ
+    (:func:`point_mass_with_magnitude`);
+    ``T_min² <= |T|² <= Γ²``, ``Γ <= T_max``. Scaled by the physics of the problem
+    (:func:`tuning.problem.characteristic_scales`: distance, free-fall speed and time, hover
+    thrust), IPOPT's gradient-based scaling doing the rest. The initial state enters through the
+    variable bounds and the parameter ``p = (r0, v0, m0)``, so that :meth:`solve` from another
+    initial state costs one IPOPT run, no rebuild.
+    """
 
     def __init__(self, problem: DescentProblem, nodes: int = 100):
         self.problem, self.nodes = problem, nodes
         veh, sc = problem.vehicle, problem.scenario
         n = nodes
-        shim = SimpleNamespace(mars=SimpleNamespace(gravity_m_s2=veh.gravity_m_s2),
-                               exhaust_velocity_m_s=veh.exhaust_velocity_m_s)
-        step = rk4_step_function(point_mass_3dof(shim), 1)
-        lo, hi = tf_bounds(problem)
-        self.tf_range = (lo, hi)
-        # scaling: decision = physical / scale
-        L = max(abs(sc.r0_m[2]), 100.0)
-        V = max(float(np.linalg.norm(sc.v0_m_s)), 10.0)
-        self.xs = np.array([L, L, L, V, V, V, problem.m0_kg])
-        self.us, self.ts = veh.thrust_max_N, hi
-        w = ca.SX.sym("w", 1 + 7 * (n + 1) + 3 * n)
+        step = rk4_step_function(point_mass_with_magnitude(veh), 1)
+        sk = characteristic_scales(problem)
+        L, V = sk["length_m"], sk["speed_m_s"]
+        self.scales = sk
+        self.xs = np.array([L, L, L, V, V, V, sk["mass_kg"]])
+        self.us, self.ts = sk["thrust_N"], sk["time_s"]
+        nX = 7 * (n + 1)
+        self._nX = nX
+        w = ca.SX.sym("w", 1 + nX + 4 * n)
+        par = ca.SX.sym("p", 7)
         tf = w[0] * self.ts
-        X = ca.reshape(w[1:1 + 7 * (n + 1)], 7, n + 1) * ca.repmat(ca.DM(self.xs), 1, n + 1)
-        U = ca.reshape(w[1 + 7 * (n + 1):], 3, n) * self.us
+        X = ca.reshape(w[1:1 + nX], 7, n + 1) * ca.repmat(ca.DM(self.xs), 1, n + 1)
+        W = ca.reshape(w[1 + nX:], 4, n) * self.us
+        U, G = W[0:3, :], W[3, :]
         dt = tf / n
         g, lbg, ubg = [], [], []
 
@@ -181,56 +226,85 @@ class Ipopt3Dof:
             lbg.extend([lb] * expr.numel())
             ubg.extend([ub] * expr.numel())
 
-        cos_tilt = math.cos(sc.max_tilt_rad)
-        tn = []
         for k in range(n):
-            add((step(X[:, k], U[:, k], dt) - X[:, k + 1]) / self.xs, 0.0, 0.0)
-            uk = U[:, k] / self.us
+            add((step(X[:, k], W[:, k], dt) - X[:, k + 1]) / self.xs, 0.0, 0.0)
+            uk, gk = U[:, k] / self.us, G[k] / self.us
             n2 = ca.sumsqr(uk)
-            add(n2, (veh.thrust_min_N / self.us) ** 2, 1.0)
-            tn.append(ca.sqrt(n2))
-            add(uk[2] - cos_tilt * tn[k], 0.0, ca.inf)
+            if veh.thrust_min_N > 0:
+                add(n2 - gk**2, -ca.inf, 0.0)
+                add(n2, (veh.thrust_min_N / self.us) ** 2, ca.inf)
+            else:  # |T|² <= Γ² is degenerate at T = Γ = 0 (zero gradient): its smooth twin
+                add(ca.sqrt(n2 + ZERO_THRUST_EPS**2) - ZERO_THRUST_EPS - gk, -ca.inf, 0.0)
+            add_pointing_constraint(add, uk, gk, sc.max_tilt_rad)
         if sc.tilt_rate_max_rad_s > 0:
             for k in range(n - 1):
                 dot = ca.dot(U[:, k], U[:, k + 1]) / self.us**2
-                add(dot - ca.cos(sc.tilt_rate_max_rad_s * dt) * tn[k] * tn[k + 1], 0.0, ca.inf)
+                add(dot - ca.cos(sc.tilt_rate_max_rad_s * dt) * G[k] * G[k + 1] / self.us**2,
+                    0.0, ca.inf)
         if sc.thrust_rate_max_N_s > 0:
             for k in range(n - 1):
-                add((tn[k + 1] - tn[k]) * self.us - sc.thrust_rate_max_N_s * dt, -ca.inf, 0.0)
-                add((tn[k + 1] - tn[k]) * self.us + sc.thrust_rate_max_N_s * dt, 0.0, ca.inf)
-        add_translational_constraints(add, problem, X, n, L)
+                add(G[k + 1] - G[k] - sc.thrust_rate_max_N_s * dt, -ca.inf, 0.0)
+                add(G[k + 1] - G[k] + sc.thrust_rate_max_N_s * dt, 0.0, ca.inf)
+        add_translational_constraints(add, problem, X, n, L, r0=par[0:3])
+        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
+        nlp = {"x": w, "p": par, "f": -X[6, n] / sk["mass_kg"], "g": ca.vertcat(*g)}
+        self.solver = ca.nlpsol("ipopt_3dof", "ipopt", nlp, IPOPT_OPTIONS)
+        self.bounds = self.bounds_for(sc.r0_m, sc.v0_m_s, problem.m0_kg)
+
+    def bounds_for(self, r0_m, v0_m_s, m0_kg: float) -> dict[str, np.ndarray]:
+        """Variable and constraint bounds and parameter of an initial state."""
+        problem, n = self.problem, self.nodes
+        veh, sc = problem.vehicle, problem.scenario
+        lo, hi = tf_bounds(problem, v0_m_s, m0_kg)
+        nw = 1 + 7 * (n + 1) + 4 * n
+        lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
+        lbx[0], ubx[0] = lo / self.ts, hi / self.ts
+        xl = np.tile([-np.inf, -np.inf, 0.0, -np.inf, -np.inf, -np.inf, veh.dry_mass_kg],
+                     (n + 1, 1))
+        xu = np.tile([np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, m0_kg], (n + 1, 1))
+        xl[0] = xu[0] = np.concatenate([r0_m, v0_m_s, [m0_kg]])
         vh_max, vz_min, vz_max = problem.vf_bounds_m_s
-        # variable bounds
-        lbx = np.full(w.numel(), -np.inf)
-        ubx = np.full(w.numel(), np.inf)
-        lbx[0], ubx[0] = 0.5 * lo / self.ts, 1.0
-        xl = np.tile([-np.inf, -np.inf, 0.0, -np.inf, -np.inf, -np.inf,
-                      veh.dry_mass_kg / problem.m0_kg], (n + 1, 1))
-        xu = np.tile([np.inf, np.inf, np.inf, np.inf, np.inf, np.inf, 1.0], (n + 1, 1))
-        x0 = np.concatenate([sc.r0_m, sc.v0_m_s, [problem.m0_kg]]) / self.xs
-        xl[0] = xu[0] = x0
         xl[n, 2] = xu[n, 2] = 0.0
-        xl[n, 5], xu[n, 5] = vz_min / V, vz_max / V
+        xl[n, 5], xu[n, 5] = vz_min, vz_max
         if vh_max == 0:
             xl[n, 3:5] = xu[n, 3:5] = 0.0
         if sc.pinpoint:
-            xl[n, 0:2] = xu[n, 0:2] = np.asarray(sc.target_xy_m) / L
-        lbx[1:1 + 7 * (n + 1)], ubx[1:1 + 7 * (n + 1)] = xl.ravel(), xu.ravel()
-        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = -1.0, 1.0
-        self.bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.array(lbg), "ubg": np.array(ubg)}
-        nlp = {"x": w, "f": -X[6, n] / problem.m0_kg, "g": ca.vertcat(*g)}
-        self.solver = ca.nlpsol("ipopt_3dof", "ipopt", nlp, IPOPT_OPTIONS)
+            xl[n, 0:2] = xu[n, 0:2] = np.asarray(sc.target_xy_m)
+        lbx[1:1 + 7 * (n + 1)] = (xl / self.xs).ravel()
+        ubx[1:1 + 7 * (n + 1)] = (xu / self.xs).ravel()
+        umax = veh.thrust_max_N / self.us
+        wl = np.tile([-umax, -umax, -umax, veh.thrust_min_N / self.us], n)
+        wu = np.tile([umax, umax, umax, umax], n)
+        lbx[1 + 7 * (n + 1):], ubx[1 + 7 * (n + 1):] = wl, wu
+        par = np.concatenate([r0_m, v0_m_s, [m0_kg]]).astype(float)
+        return {"lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg, "p": par}
 
     def pack(self, guess: Guess) -> np.ndarray:
         """Decision vector of a guess."""
         return np.concatenate([[guess.tf_s / self.ts], (guess.states / self.xs).ravel(),
-                               (guess.controls / self.us).ravel()])
+                               (self._with_magnitude(guess.controls) / self.us).ravel()])
 
-    def solve(self, guess: Guess) -> ReferenceSolution:
-        """Run IPOPT from ``guess``; a non-converged run returns IPOPT's status, no trajectory."""
-        n = self.nodes
+    def _with_magnitude(self, thrust: np.ndarray) -> np.ndarray:
+        veh = self.problem.vehicle
+        mag = np.clip(np.linalg.norm(thrust, axis=1), veh.thrust_min_N, veh.thrust_max_N)
+        return np.column_stack([thrust, mag])
+
+    def solve(self, guess: Guess, r0_m=None, v0_m_s=None, m0_kg: float | None = None
+              ) -> ReferenceSolution:
+        """Run IPOPT from ``guess``; a non-converged run returns IPOPT's status, no trajectory.
+
+        ``r0_m``, ``v0_m_s``, ``m0_kg`` give another initial state than the problem's (the
+        guess should start there); the transcription is not rebuilt.
+        """
+        n, sc = self.nodes, self.problem.scenario
+        if r0_m is None and v0_m_s is None and m0_kg is None:
+            bounds = self.bounds
+        else:
+            bounds = self.bounds_for(sc.r0_m if r0_m is None else r0_m,
+                                     sc.v0_m_s if v0_m_s is None else v0_m_s,
+                                     self.problem.m0_kg if m0_kg is None else m0_kg)
         t0 = time.perf_counter()
-        sol = self.solver(x0=self.pack(guess), **self.bounds)
+        sol = self.solver(x0=self.pack(guess), **bounds)
         wall = time.perf_counter() - t0
         st = self.solver.stats()
         iters = int(st.get("iter_count", -1))
@@ -241,14 +315,16 @@ class Ipopt3Dof:
         w = np.asarray(sol["x"]).ravel()
         tf = float(w[0] * self.ts)
         X = w[1:1 + 7 * (n + 1)].reshape(n + 1, 7) * self.xs
-        U = w[1 + 7 * (n + 1):].reshape(n, 3) * self.us
-        return ReferenceSolution("optimal", "3dof", float(self.problem.m0_kg - X[-1, 6]), tf,
+        Wv = w[1 + 7 * (n + 1):].reshape(n, 4) * self.us
+        U = Wv[:, 0:3]
+        return ReferenceSolution("optimal", "3dof", float(X[0, 6] - X[-1, 6]), tf,
                                  np.linspace(0.0, tf, n + 1), X, U, solve_time, iters, status,
-                                 guess.source)
+                                 guess.source, extra={"thrust_magnitude_N": Wv[:, 3].copy()})
 
 
 def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
-               convex: ConvexSolution | None = None) -> ReferenceSolution:
+               convex: ConvexSolution | None = None, nlp: Ipopt3Dof | None = None
+               ) -> ReferenceSolution:
     """Fuel-optimal 3-DoF reference.
 
     Parameters
@@ -262,12 +338,16 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
         ``"analytic"`` (:func:`analytic_guess`).
     convex
         A convex solution to start from.
+    nlp
+        A built transcription of ``problem`` on ``nodes`` to reuse.
 
     Returns
     -------
     ReferenceSolution
         ``status == "optimal"`` only if IPOPT converged; ``"infeasible"`` if the convex bound
-        proved the problem infeasible (IPOPT is then not run).
+        proved the problem infeasible (IPOPT is then not run). When IPOPT does not converge
+        from the convex guess it is run once more from the analytic one (``initial_guess``
+        says so); the status is IPOPT's own when neither converges.
     """
     if guess == "convex":
         if convex is None:
@@ -281,30 +361,14 @@ def solve_3dof(problem: DescentProblem, nodes: int = 100, guess: str = "convex",
         g = analytic_guess(problem, nodes)
     else:
         raise ValueError(f"guess: must be 'convex' or 'analytic', got {guess!r}")
-    return Ipopt3Dof(problem, nodes).solve(g)
-
-
-def add_translational_constraints(add, problem: DescentProblem, X, n: int, L: float) -> None:
-    """Glide slope, speed limit, touchdown horizontal speed and withdrawal on the node states.
-
-    Shared by the 3-DoF and 6-DoF transcriptions: in both, rows 0:3 of ``X`` are the position
-    and rows 3:6 the velocity in the landing frame. ``add(expr, lb, ub)`` appends a constraint;
-    ``L`` [m] scales lengths.
-    """
+    nlp = nlp or Ipopt3Dof(problem, nodes)
     sc = problem.scenario
-    target = ca.DM(sc.target_xy_m) if sc.pinpoint else X[0:2, n]
-    if sc.glide_slope_rad > 0:
-        tg = math.tan(sc.glide_slope_rad)
-        for k in range(1, n):
-            d2 = ca.sumsqr(X[0:2, k] - target) / L**2
-            add(tg * ca.sqrt(d2 + 1e-12) - X[2, k] / L, -ca.inf, 0.0)
-    if sc.speed_max_m_s > 0:
-        for k in range(1, n + 1):
-            add(ca.sumsqr(X[3:6, k]) / sc.speed_max_m_s**2, -ca.inf, 1.0)
-    vh_max = problem.vf_bounds_m_s[0]
-    if vh_max > 0:
-        add(ca.sumsqr(X[3:5, n]) / vh_max**2, -ca.inf, 1.0)
-    if sc.withdrawal_min_m > 0:
-        d = problem.withdrawal_direction
-        add((d[0] * (X[0, n] - sc.r0_m[0]) + d[1] * (X[1, n] - sc.r0_m[1])) / L,
-            sc.withdrawal_min_m / L, ca.inf)
+    start = {"r0_m": sc.r0_m, "v0_m_s": sc.v0_m_s, "m0_kg": problem.m0_kg}  # nlp may be shared
+    ref = nlp.solve(g, **start)
+    if ref.ok or guess != "convex":
+        return ref
+    retry = nlp.solve(analytic_guess(problem, nodes), **start)
+    return replace(retry, initial_guess=f"analytic (from the convex guess: {ref.ipopt_status} "
+                   f"after {ref.iterations} iterations)",
+                   iterations=retry.iterations + ref.iterations,
+                   solve_time_s=retry.solve_time_s + ref.solve_time_s)
