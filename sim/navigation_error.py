@@ -1,19 +1,22 @@
 """The navigation error of a flown landing: what the onboard estimate got wrong, against the truth.
 
-At contact (the last cycle of a landing) the error of the navigation's height, velocity and
-attitude is the figure the touchdown depends on; campaigns report it per case, next to the
-touchdown values. The error is the estimate minus the truth: the last TMI row (``h_nav``,
-``V*_nav``, ``Q_nav``, :mod:`gnc.telemetry`) against ``Landing.x_final``. The attitude error is the
-angle of the rotation between the true and the navigation quaternions (either sign of a quaternion
-is the same attitude).
+At the first foot contact the error of the navigation's height, velocity and attitude is the
+figure the touchdown depends on; campaigns report it per case, next to the touchdown values. The
+error is the estimate minus the truth: the TMI row of the contact cycle (``h_nav``, ``V*_nav``,
+``Q_nav``, :mod:`gnc.telemetry`; ``Landing.contact_telemetry``) against the true state there
+(``Landing.x_contact``). The attitude error is the angle of the rotation between the true and the
+navigation quaternions (either sign of a quaternion is the same attitude).
 
 Timing: a TMI row is written at the start of its cycle (the navigation then stands at the time of
 the DVDM sample it has just used), the truth row after the plant step, one control cycle later.
 :func:`navigation_error` compares like with like when given the truth at the row's time (in a
-recorded landing, ``landing.x[k - 1]`` for TMI row ``k``); at contact the truth before the last
-step is not kept without recording, so :func:`navigation_error_at_contact` moves ``x_final``'s
-position back by ``v dt`` (exact to ``a dt^2 / 2``) and keeps its velocity and attitude: what is
-left over is ``a dt`` in velocity, about 1e-3 m/s in the final segment.
+recorded landing, ``landing.x[k - 1]`` for TMI row ``k``). :func:`navigation_error_at_contact`
+does so for a recorded landing. Without recording, the truth before the contact step is not
+kept (``Landing.x_contact`` is the state after it), so it moves ``x_contact``'s position back by
+``v dt`` and keeps its velocity and attitude: what is left over is the velocity change of the
+contact step, ``a dt`` plus the legs' first impulse when the feet touch within the step (measured
+up to ~0.1 m/s). Keeping the true state at the contact row's time in the flight kernel would make
+the two exact and equal.
 """
 
 from __future__ import annotations
@@ -64,12 +67,18 @@ def navigation_error(tm_row: np.ndarray, x: np.ndarray, terrain: Terrain) -> Nav
 
 
 def navigation_error_at_contact(landing: Landing, scenario: Scenario) -> NavigationError:
-    """Navigation error at the end of a landing (contact): last TMI row against ``x_final``.
+    """Navigation error at the first foot contact: the contact TMI row against ``x_contact``.
 
-    Works for a recorded landing and for one flown with ``record=False`` (whose telemetry is
-    the last row only).
+    Exact for a recorded landing (the truth at the contact row's time); with ``record=False``
+    approximate, see "Timing" above. NaN in every field for a flight that never reached the
+    ground.
     """
     terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    x = np.array(landing.x_final, dtype=float)
-    x[layout.R_L] -= x[layout.V_L] * CONTROL_CYCLE_S  # the truth at the last TMI row's time
-    return navigation_error(landing.telemetry.array()[-1], x, terrain)
+    x_contact = np.asarray(landing.x_contact, dtype=float)
+    rows = np.flatnonzero((landing.x == x_contact).all(axis=1)) if len(landing.x) else ()
+    if len(rows) and rows[0] > 0:
+        x = landing.x[rows[0] - 1]
+    else:
+        x = x_contact.copy()
+        x[layout.R_L] -= x[layout.V_L] * CONTROL_CYCLE_S  # the truth at the contact row's time
+    return navigation_error(np.asarray(landing.contact_telemetry), x, terrain)

@@ -5,8 +5,9 @@ sec. 5.4.2: over N independent runs, the average normalised estimation error squ
 ``eps = dv^T P_v^-1 dv`` of a consistent filter is chi-square with 3N degrees of freedom divided by
 N; its two-sided 95 % band for N = 200 is [2.670, 3.349] (``scipy.stats.chi2.ppf``).
 
-The error is taken at the last TMI row of each landing against the truth at that row's time (the
-recorded state before the last plant step: :mod:`sim.navigation_error`, "Timing").
+The error is taken at the TMI row of the first foot contact of each landing against the truth at
+that row's time (the recorded state before the contact step: :mod:`sim.navigation_error`,
+"Timing").
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from scipy import stats
 from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.telemetry import T_NAV_P, T_VR, T_VX, T_VY
-from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.case import case_inputs
+from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.flight import fly
 from marsbrake.sim.navigation_error import navigation_error, navigation_error_at_contact
 
@@ -49,18 +50,19 @@ def _campaign(nav: NavigationConfig):
     for i in range(N_CASES):
         scenario, kwargs, _ = case_inputs(camp, i)
         landing = fly(scenario, **kwargs, nav_config=nav, record=True)
-        tm, x = landing.telemetry.array()[-1], landing.x[-2]
+        k = int(np.flatnonzero((landing.x == landing.x_contact).all(axis=1))[0])
+        tm, x = landing.telemetry.array()[k], landing.x[k - 1]
+        assert np.array_equal(tm, landing.contact_telemetry, equal_nan=True)
         dv = np.array([tm[T_VX], tm[T_VY], tm[T_VR]]) - x[3:6]
         p = tm[T_NAV_P:T_NAV_P + 7]
         cov = np.array([[p[1], p[4], p[5]], [p[4], p[2], p[6]], [p[5], p[6], p[3]]])
         nees.append(float(dv @ np.linalg.solve(cov, dv)))
         v_err.append(float(np.linalg.norm(dv)))
-        if i == 0:  # the contact figure of the report is this one, to a dt of motion
+        if i == 0:  # the contact figure of the report is this one (a recorded landing)
             at_contact = navigation_error_at_contact(landing, scenario)
-            assert at_contact.velocity_m_s == pytest.approx(v_err[0], abs=0.01)
             terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-            exact = navigation_error(tm, x, terrain)
-            assert at_contact.height_m == pytest.approx(exact.height_m, abs=0.01)
+            assert at_contact == navigation_error(tm, x, terrain)
+            assert at_contact.velocity_m_s == pytest.approx(v_err[0], rel=1e-12)
     return np.array(nees), np.array(v_err)
 
 
