@@ -30,16 +30,18 @@ N_CASES, SEED = 200, 2026
 EXPECTED = {
     # chi2(3N)/N, two-sided 95 %, N = 200 (Bar-Shalom et al. 2001, sec. 5.4.2)
     "band": tuple(stats.chi2.ppf([0.025, 0.975], 3 * N_CASES) / N_CASES),
-    # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026: mean NEES
-    # 2.95 3.36 2.72 2.81 2.99 3.53 3.42 2.88 2.89 3.02 | 2.70 (mean of the 11: 3.03; 8 of 11
-    # within the band: the per-case NEES has heavier tails than chi2(3), from the dispersed
-    # DVDM noise scale U(0.5, 1.5) the filter does not know per case). Seed 2026, the project's
-    # campaign seed, is the test's: 2.70, near the lower edge (a change to the loop moves it)
+    # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026, on the loop with
+    # the swinging canopy (main at 4d1f815): 3.40 3.68 2.95 3.00 3.42 4.32 3.64 3.28 3.16 3.44 |
+    # 3.11 (mean of the 11: 3.40, 5 of 11 within the band; with the kinematic parachute of 56044da
+    # 3.02 and 9 of 11). The per-case NEES has heavier tails than chi2(3) (the dispersed DVDM
+    # noise scale U(0.5, 1.5), unknown to the filter per case), and the IMU truth model's
+    # trapezoid increments step the velocity by 0.0145 m/s at the riser release, which no sensor
+    # figure covers (docs/navigation.md). Seed 2026, the project's campaign seed, is the test's.
     # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
-    # sensor figure) to cover the attitude error they cannot see: far below the band (0.59, seed 1)
+    # sensor figure) to cover the attitude error they cannot see: far below the band (0.57)
     "scalar_nees_below": 1.5,
     # issue 9, "Done when": navigation velocity error at contact <= 0.2 m/s; measured, seed 2026:
-    # ESKF p95 0.070 m/s, max 0.106; scalar p95 0.31
+    # ESKF p95 0.071 m/s, max 0.106; scalar p95 0.31
     "velocity_error_at_contact_m_s": 0.2,
 }
 

@@ -27,12 +27,13 @@ EXPECTED = {
     "velocity_error_at_contact_m_s": 0.2,
     "max_tilt_deg": 25.0,
     # measured (seed 0 of the default noise; docs/navigation.md, seeds 0-2): ESKF attitude error
-    # at contact 0.05-0.14 deg of the initial 2 deg; the scalar filters keep 1.98-1.99 deg
+    # at contact 0.08-0.15 deg of the initial 2 deg; the scalar filters keep 2.02-2.03 deg
     "eskf_attitude_error_at_contact_deg": 0.3,
     "scalar_attitude_error_at_contact_deg": (1.9, 2.1),
     "scalar_velocity_error_at_contact_m_s": 0.4,  # issue 9: 0.44 m/s in paper-worst
     # paper-withdrawal, navigated horizontal velocity before separation, true (1, 0): issue 9
-    # measured (0.33, 0.67) with the scalar filters; ESKF (0.84-0.90, 0.05-0.14), seeds 0-2
+    # measured (0.33, 0.67) with the scalar filters (now (0.43-0.52, 0.58-0.60) with the swinging
+    # canopy); ESKF (0.94-0.98, -0.02-0.07), seeds 0-2
     "withdrawal_true_drift_m_s": (1.0, 0.0),
     "eskf_drift_error_m_s": 0.25,
     "scalar_drift_error_m_s": 0.6,
