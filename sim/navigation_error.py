@@ -14,9 +14,10 @@ recorded landing, ``landing.x[k - 1]`` for TMI row ``k``). :func:`navigation_err
 does so for a recorded landing. Without recording, the truth before the contact step is not
 kept (``Landing.x_contact`` is the state after it), so it moves ``x_contact``'s position back by
 ``v dt`` and keeps its velocity and attitude: what is left over is the velocity change of the
-contact step, ``a dt`` plus the legs' first impulse when the feet touch within the step (measured
-up to ~0.1 m/s). Keeping the true state at the contact row's time in the flight kernel would make
-the two exact and equal.
+contact step, ``a dt`` plus the legs' first impulse when the feet touch within the step: over the
+200 cases of seed 2026, exact mean 0.033 m/s (p95 0.071), without recording 0.054 (p95 0.101), up
+to 0.154 m/s more. Keeping the true state at the contact row's time in the flight kernel (the state
+at the start of the contact cycle) would make the two exact and equal.
 """
 
 from __future__ import annotations
