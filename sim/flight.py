@@ -126,20 +126,18 @@ class PackedCase:
 
 def initial_truth(scenario: Scenario, vehicle: VehicleParams, mass_kg: float | None = None,
                   cm_offset_B_m=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Return the true state at start: above the origin, drifting, engine off.
+    """Return the true state at the scenario's start, engine off.
 
     Under the parachute (start mode 1 or 6) the canopy hangs straight above the riser's
     attachment, the body rates are the swing's at the start; at separation (8) they are the
     separation's.
     """
-    az = scenario.horizontal_azimuth_rad
-    v = (scenario.horizontal_speed_m_s * math.cos(az), scenario.horizontal_speed_m_s * math.sin(az),
-         -scenario.vertical_speed_m_s)
     x = np.zeros(layout.NX)
-    x[layout.R_L] = (0.0, 0.0, scenario.height_m)
-    x[layout.V_L] = v
+    x[layout.R_L] = scenario.r0_m
+    x[layout.V_L] = scenario.v0_m_s
     x[layout.Q_LB] = tilted_attitude(scenario.tilt_rad, scenario.tilt_azimuth_rad)
-    x[layout.MASS] = vehicle.mass.wet_mass_kg if mass_kg is None else mass_kg
+    x[layout.MASS] = next(m for m in (mass_kg, scenario.mass_kg, vehicle.mass.wet_mass_kg)
+                          if m is not None)
     x[layout.TCD] = vehicle.engine.tcd_angle_min_rad
     x[layout.W_B] = scenario.body_rate_B_rad_s
     return hang_canopy(vehicle, x, cm_offset_B_m=cm_offset_B_m)
@@ -157,9 +155,7 @@ def flight_parameters(p: np.ndarray, scenario: Scenario, vehicle: VehicleParams,
                              terrain.gradient_L)
     weight_N = (mass_kg + vehicle.parachute.canopy_mass_kg) * vehicle.mars.gravity_m_s2
     out[0, layout.PARACHUTE_DRAG_KG_PER_M] = weight_N / scenario.vertical_speed_m_s ** 2
-    az = scenario.horizontal_azimuth_rad
-    out[0, layout.WIND_L] = (scenario.horizontal_speed_m_s * math.cos(az),
-                             scenario.horizontal_speed_m_s * math.sin(az), 0.0)
+    out[0, layout.WIND_L] = (*scenario.v0_m_s[:2], 0.0)
     return np.ascontiguousarray(out)
 
 
@@ -251,7 +247,8 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     plant
         A plant to reuse (saves its construction in batches).
     mass_kg
-        [kg] separation mass (default the vehicle's); the propellant load stays the vehicle's.
+        [kg] mass at the start (default the scenario's, else the vehicle's wet mass); the
+        propellant load stays the vehicle's.
     imu_scale_B
         ``(gyro (3,), accel (3,))`` per-axis scale factors, measured / true (default the sensor
         file's common factor).

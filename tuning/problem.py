@@ -3,7 +3,9 @@
 Declare, then discretise: :func:`load_problem` returns a :class:`DescentProblem` (vehicle +
 scenario, SI inside); the solvers (:mod:`tuning.convex`, :mod:`tuning.ipopt_3dof`,
 :mod:`tuning.ipopt_6dof`) take it with the transcription (``nodes``) as a separate argument.
-The file schema (keys and units) is documented in ``docs/optimal.md``.
+The scenario is the one schema of :mod:`sim.scenario` (``simulate`` reads the same files); a
+scenario that starts under the parachute is solved from the separation state the flight loop
+reaches (:mod:`tuning.separation`). Keys and units: ``docs/optimal.md``.
 
 Frames: the landing frame L of :mod:`dynamics` (X_l, Y_l horizontal, Z_l up), vectors as
 ``(x, y, up)``.
@@ -17,22 +19,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from marsbrake.dynamics import G0_M_S2, VehicleParams, load_vehicle
-from marsbrake.gnc.gains import load_gains
 
 from marsbrake import tomlio
+from marsbrake.dynamics import G0_M_S2, VehicleParams, load_vehicle
+from marsbrake.sim.scenario import (
+    V_CPC_M_S,
+    Scenario,
+    load_scenario,
+    scenario_path,
+)
 from marsbrake.tomlio import ConfigError, nonnegative, positive, unit_interval
 
-V_CPC_DEFAULT_M_S = load_gains().vertical.v_cpc_m_s
-"""[m/s] default touchdown vertical speed (down): V_cpc, the final-segment contact speed of the
-paper's gain set (sec. 3.2.3, eq. 5; the paper's aim, 2 m/s within the 3 m/s gear limit). The
-reference must land at the speed the heuristic aims at, so that the fuel comparison is fair."""
+V_CPC_DEFAULT_M_S = V_CPC_M_S
+"""[m/s] default touchdown vertical speed (down): V_cpc of the paper's gain set (sec. 3.2.3)."""
 
-MAX_TILT_DEFAULT_RAD = math.radians(25.0)
-"""[rad] default pointing limit: thrust axis within 25 deg of the vertical, kept for the DVDM
-(paper sec. 3.2: 25-30 deg)."""
-
-DATA_DIR = Path(__file__).parent / "data"
 
 
 # ------------------------------------------------------------------------------------- vehicle
@@ -164,80 +164,6 @@ def load_descent_vehicle(path: str | Path | None) -> DescentVehicle:
     return DescentVehicle.from_file(tomlio.from_dict(VehicleFile, data))
 
 
-# ------------------------------------------------------------------------------------ scenario
-@dataclass(frozen=True)
-class Scenario:
-    """Initial state, touchdown conditions and path constraints of a descent (SI, L frame).
-
-    Zero disables an optional limit (``glide_slope_rad``, ``speed_max_m_s``,
-    ``tilt_rate_max_rad_s``, ``thrust_rate_max_N_s``, ``withdrawal_min_m``); ``max_tilt_rad``
-    is within (0, pi], pi (180 deg in the file) meaning no pointing limit.
-    """
-
-    name: str
-    r0_m: tuple[float, float, float]
-    v0_m_s: tuple[float, float, float]
-    description: str = ""
-    vehicle: str = "marsbrake"
-    max_tilt_rad: float = positive(MAX_TILT_DEFAULT_RAD)
-    touchdown_vertical_speed_m_s: float = nonnegative(V_CPC_DEFAULT_M_S)
-    touchdown_vertical_tolerance_m_s: float = nonnegative(0.0)
-    touchdown_horizontal_speed_max_m_s: float = nonnegative(0.0)
-    touchdown_tilt_max_rad: float = positive(math.radians(7.0))
-    pinpoint: bool = False
-    target_xy_m: tuple[float, float] = (0.0, 0.0)
-    glide_slope_rad: float = nonnegative(0.0)
-    speed_max_m_s: float = nonnegative(0.0)
-    tilt_rate_max_rad_s: float = nonnegative(0.0)
-    thrust_rate_max_N_s: float = nonnegative(0.0)
-    withdrawal_min_m: float = nonnegative(0.0)
-    withdrawal_azimuth_rad: float | None = None
-
-    def __post_init__(self) -> None:
-        for key in ("r0_m", "v0_m_s", "target_xy_m"):
-            for i, v in enumerate(getattr(self, key)):
-                if not math.isfinite(v):
-                    raise ConfigError(f"{key}[{i}]", "must be finite")
-        if self.r0_m[2] <= 0:
-            raise ConfigError("r0_m[2]", f"initial height must be > 0, got {self.r0_m[2]}")
-        if not 0 < self.max_tilt_rad <= math.pi * (1 + 1e-12):
-            raise ConfigError("max_tilt_deg", "must be within (0, 180] (180: no pointing limit)")
-        if self.glide_slope_rad >= math.pi / 2:
-            raise ConfigError("glide_slope_deg", "must be < 90")
-        if self.touchdown_vertical_tolerance_m_s > self.touchdown_vertical_speed_m_s:
-            raise ConfigError("touchdown_vertical_tolerance_m_s",
-                              "must be <= touchdown_vertical_speed_m_s")
-        if self.glide_slope_rad > 0:
-            target = self.target_xy_m if self.pinpoint else None
-            if target is not None and math.tan(self.glide_slope_rad) * math.hypot(
-                    self.r0_m[0] - target[0], self.r0_m[1] - target[1]) > self.r0_m[2]:
-                raise ConfigError("glide_slope_deg", "the initial position is outside the "
-                                  "glide-slope cone of the target")
-        if self.speed_max_m_s and self.speed_max_m_s < math.hypot(*self.v0_m_s):
-            raise ConfigError("speed_max_m_s", "must be >= the initial speed |v0_m_s|")
-        if self.withdrawal_min_m > 0 and self.withdrawal_azimuth_rad is None \
-                and math.hypot(*self.v0_m_s[:2]) == 0:
-            raise ConfigError("withdrawal_azimuth_deg",
-                              "needed when the initial horizontal velocity is zero")
-
-
-def resolve_scenario_path(name_or_file: str | Path) -> Path:
-    """Return the file of a built-in scenario name (``tuning/data/NAME.toml``) or a path."""
-    p = Path(name_or_file)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    builtin = DATA_DIR / f"{name_or_file}.toml"
-    if not builtin.exists():
-        names = ", ".join(builtin_scenarios())
-        raise ConfigError("scenario", f"unknown scenario {name_or_file!r} (built-in: {names})")
-    return builtin
-
-
-def builtin_scenarios() -> list[str]:
-    """Names of the scenarios in ``tuning/data``."""
-    return sorted(p.stem for p in DATA_DIR.glob("*.toml") if not p.stem.startswith("vehicle-"))
-
-
 # ------------------------------------------------------------------------------------- problem
 @dataclass(frozen=True)
 class DescentProblem:
@@ -248,8 +174,9 @@ class DescentProblem:
 
     @property
     def m0_kg(self) -> float:
-        """[kg] initial mass (the vehicle's wet mass)."""
-        return self.vehicle.wet_mass_kg
+        """[kg] initial mass: the scenario's ``mass_kg``, else the vehicle's wet mass."""
+        m = self.scenario.mass_kg
+        return self.vehicle.wet_mass_kg if m is None else m
 
     @property
     def alpha_s_m(self) -> float:
@@ -288,26 +215,28 @@ class DescentProblem:
         return vh / n if n > 0 else np.array([1.0, 0.0])
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file (name or path, see :func:`resolve_scenario_path`)."""
-    return tomlio.load(Scenario, resolve_scenario_path(path))
-
-
 def load_problem(scenario: str | Path, vehicle: str | Path | None = None) -> DescentProblem:
     """Load a scenario and its vehicle (``vehicle`` overrides the scenario's ``vehicle`` key).
+
+    A scenario that starts under the parachute (start mode 1 or 6) is posed from the separation
+    state the flight loop reaches with the paper gains (:mod:`tuning.separation`).
 
     Raises
     ------
     tomlio.ConfigError
         Unknown, missing, non-finite or physically impossible value, naming the key.
     """
-    path = resolve_scenario_path(scenario)
-    sc = tomlio.load(Scenario, path)
+    path = scenario_path(scenario)
+    sc = load_scenario(path)
     if vehicle is None:
         vehicle = sc.vehicle
         if vehicle != "marsbrake":
             vehicle = path.parent / vehicle
-    return DescentProblem(load_descent_vehicle(vehicle), sc)
+    problem = DescentProblem(load_descent_vehicle(vehicle), sc)
+    if sc.start_mode == 8:
+        return problem
+    from .separation import separation_problem
+    return separation_problem(problem)
 
 
 def make_problem(scenario: Scenario, vehicle: DescentVehicle | VehicleParams | None = None

@@ -75,11 +75,11 @@ def start_height_m(gains: GainSet, vertical_speed_m_s: float) -> float:
 def case_scenario(case_id: int, d: dict, gains: GainSet,
                   config_withdrawal_m: float = 80.0) -> Scenario:
     """Return the scenario of a dispersion sample ``d``."""
-    vr = float(d["vertical_speed_m_s"])
+    vr, vh = float(d["vertical_speed_m_s"]), float(d["horizontal_speed_m_s"])
+    az = float(d["horizontal_azimuth_rad"])
     return Scenario(
-        name=f"case {case_id}", height_m=start_height_m(gains, vr), vertical_speed_m_s=vr,
-        horizontal_speed_m_s=float(d["horizontal_speed_m_s"]),
-        horizontal_azimuth_rad=float(d["horizontal_azimuth_rad"]),
+        name=f"case {case_id}", start_mode=6, r0_m=(0.0, 0.0, start_height_m(gains, vr)),
+        v0_m_s=(vh * math.cos(az), vh * math.sin(az), -vr),
         body_rate_B_rad_s=tuple(map(float, d["body_rate_B_rad_s"])),
         nav_attitude_error_rad=tuple(map(float, d["nav_attitude_error_rad"])),
         cm_offset_B_m=tuple(map(float, d["cm_offset_B_m"])),

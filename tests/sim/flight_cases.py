@@ -148,17 +148,17 @@ def _fly_api() -> dict[str, np.ndarray]:
 
 
 def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
-    sep = dataclasses.replace(WORST, start_mode=8, height_m=640.0,
+    sep = WORST.with_state(height_m=640.0, start_mode=8,
                               body_rate_B_rad_s=(0.12, 0.12, 0.0))
     slope = dataclasses.replace(WORST, ground_slope_rad=math.radians(12.0),
                                 ground_slope_azimuth_rad=1.0)
-    low = dataclasses.replace(sep, height_m=120.0, vertical_speed_m_s=20.0, time_limit_s=30.0)
+    low = sep.with_state(height_m=120.0, descent_speed_m_s=20.0, time_limit_s=30.0)
     early_touch = dataclasses.replace(SENSORS, touch=dataclasses.replace(
         SENSORS.touch, trigger_height_m=0.4))
     light = dataclasses.replace(VEHICLE, mass=dataclasses.replace(
         VEHICLE.mass, propellant_mass_kg=40.0))
     chatter = FaultDraw(names=("touch-chatter",), touch_chatter=((1, 24.9, 25.0),))
-    still = dataclasses.replace(sep, horizontal_speed_m_s=0.0, body_rate_B_rad_s=(-0.1, 0, 0))
+    still = sep.with_state(drift_m_s=0.0, body_rate_B_rad_s=(-0.1, 0, 0))
     slow_roll = dataclasses.replace(sep, body_rate_B_rad_s=(0.02, 0.05, 0.0))
     return {
         "paper-worst": lambda: _flight(WORST),
@@ -190,8 +190,8 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
         "lte-stuck-and-weak-chamber": lambda: _flight(sep, p=_weak_chamber_p(sep)),
         "timeout": lambda: _flight(dataclasses.replace(WORST, time_limit_s=20.0)),
         "fuel-exhausted": lambda: _flight(sep, vehicle=light, plant=Plant(light)),
-        "longer-than-first-noise": lambda: _flight(dataclasses.replace(
-            sep, height_m=2400.0, vertical_speed_m_s=40.0)),
+        "longer-than-first-noise": lambda: _flight(sep.with_state(
+            height_m=2400.0, descent_speed_m_s=40.0)),
         "non-finite": lambda: _flight(sep, gains=GAINS.with_values(
             **{"segment9.del_ip_rad": math.nan})),
         "navigation-direct": _navigation_direct,

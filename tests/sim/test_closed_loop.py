@@ -92,8 +92,8 @@ def test_paper_withdrawal_withdraws_80_m(withdrawal):
 
 def test_no_landing_possible_is_reported_not_raised():
     """65 m/s at 100 m (issue 3): the run completes and reports the crash."""
-    sc = dataclasses.replace(load_scenario("nominal"), start_mode=8, height_m=100.0,
-                             vertical_speed_m_s=65.0)
+    sc = load_scenario("nominal").with_state(height_m=100.0, descent_speed_m_s=65.0,
+                                             start_mode=8)
     r = fly(sc).report
     assert not r.success
     assert r.cause == "hard-landing" and not r.checks.pass_vertical_speed
@@ -103,7 +103,7 @@ def test_no_landing_possible_is_reported_not_raised():
 def test_non_finite_state_stops_with_time_and_state_named():
     p = layout.NOMINAL_P.copy()
     p[layout.INERTIA_SCALE] = (0.0, 1.0, 1.0)  # zero roll inertia: the rates blow up
-    sc = dataclasses.replace(load_scenario("paper-worst"), start_mode=8, height_m=600.0)
+    sc = load_scenario("paper-worst").with_state(height_m=600.0, start_mode=8)
     with pytest.raises(NonFiniteStateError, match=r"t = \d+\.\d+ s: .*wx_B_rad_s"):
         fly(sc, p=p)
 

@@ -61,7 +61,7 @@ def test_fig10_in_the_loop():
     vertical share and the speed program's own ramp make it approximate)."""
     gains = load_gains().with_values(**{"horizontal.f_max_rad": PHI_MAX,
                                         "horizontal.kvn_rad_per_m_s": math.radians(10.0)})
-    sc = dataclasses.replace(load_scenario("paper-withdrawal"), horizontal_speed_m_s=0.0,
+    sc = load_scenario("paper-withdrawal").with_state(drift_m_s=0.0,
                              body_rate_B_rad_s=(0.0, 0.0, 0.0), cm_offset_B_m=(0.0, 0.0, 0.0),
                              nav_attitude_error_rad=(0.0, 0.0, 0.0))
     r = fly(sc, gains)

@@ -107,7 +107,7 @@ def test_non_finite_state_raises():
 
 
 def test_not_recording_gives_the_same_landing():
-    scenario = dataclasses.replace(load_scenario("paper-worst"), start_mode=8, height_m=640.0)
+    scenario = load_scenario("paper-worst").with_state(height_m=640.0, start_mode=8)
     a = flight.fly(scenario, record=True)
     b = flight.fly(scenario, record=False)
     assert np.array_equal(a.x_final, b.x_final)

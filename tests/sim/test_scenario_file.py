@@ -1,4 +1,8 @@
-"""Scenario files: built-ins load; bad input exits 2 with one line naming the key (issue 3)."""
+"""Scenario files: built-ins load; bad input exits 2 with one line naming the key.
+
+docs/design.md, "One scenario": one schema for simulate, montecarlo and optimal; vectors
+[x, y, up], up positive.
+"""
 
 import json
 import tomllib
@@ -31,9 +35,11 @@ def variant(tmp_path, **changes):
 
 
 @pytest.mark.parametrize("changes, key, rule", [
-    ({"height_m": float("nan")}, "height_m", "finite"),
-    ({"height_m": 0.0}, "height_m", "> 0"),
-    ({"vertical_speed_m_s": -5.0}, "vertical_speed_m_s", "> 0"),  # ascending start
+    ({"r0_m": [0.0, 0.0, float("nan")]}, "r0_m", "finite"),
+    ({"r0_m": [0.0, 0.0, 0.0]}, "r0_m[2]", "> 0"),
+    ({"v0_m_s": [20.0, 0.0, 5.0]}, "v0_m_s[2]", "<= -1"),  # climbing under the parachute
+    ({"height_m": 800.0}, "height_m", "unknown key"),  # the old scalar keys are gone
+    ({"vertical_speed_m_s": 33.0}, "vertical_speed_m_s", "unknown key"),
     ({"tilt_deg": 95.0}, "tilt_deg", "< 90"),
     ({"drift_m_s": 3.0}, "drift_m_s", "unknown key"),
 ])

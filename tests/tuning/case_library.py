@@ -13,7 +13,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from marsbrake.tuning.problem import DescentProblem, DescentVehicle, Scenario, load_problem
+from marsbrake.tuning.problem import (
+    DescentProblem,
+    DescentVehicle,
+    Scenario,
+    load_problem,
+    make_problem,
+)
 from scipy.optimize import brentq
 
 # ------------------------------------------------------------------------- 1-D closed form
@@ -142,18 +148,30 @@ def small_mars_lander() -> DescentProblem:
     return DescentProblem(veh, sc)
 
 
+def paper_at_650_m(drift_m_s: float, withdrawal_m: float = 0.0) -> DescentProblem:
+    """The paper's cases posed at a separation of 650 m, 33 m/s down, 1500 kg (the reference
+    lander): the fixed start the optimum was first cross-checked on."""
+    sc = Scenario(f"paper-650m-{drift_m_s:g}", (0.0, 0.0, 650.0), (drift_m_s, 0.0, -33.0),
+                  withdrawal_min_m=withdrawal_m,
+                  withdrawal_azimuth_rad=0.0 if withdrawal_m else None)
+    return make_problem(sc)
+
+
 def case_library() -> list[Case]:
     """The cases (built on each call: cheap)."""
     cf0 = meditch_closed_form(0.0)
     cf1 = meditch_closed_form(0.01)
     cfp = meditch_closed_form(0.01, 1000.0, 1.62, 1000.0)
     return [
-        Case("paper-worst", load_problem("paper-worst"), 51.25, 0.02,
-             "issue 11: 3-DoF 51.25 kg (IPOPT and the convex problem within 0.01 %)"),
+        Case("paper-worst-650m", paper_at_650_m(20.0), 51.25, 0.02,
+             "3-DoF 51.25 kg: IPOPT and the convex problem within 0.01 % (two solvers)"),
+        Case("paper-worst", load_problem("paper-worst"), 49.12, 0.02,
+             "from the flight loop's separation state (597 m, 29.9 m/s down, 1498.1 kg): IPOPT "
+             "and the convex bracket 49.114-49.122 kg (two solvers)"),
         Case("acikmese2007", load_problem("acikmese2007"), 398.10, 0.1,
              "issue 11: 398.10 kg; Açıkmeşe & Ploen 2007: feasible within 400 kg", 77.6),
-        Case("paper-withdrawal", load_problem("paper-withdrawal"), 50.74, 0.02,
-             "IPOPT and the convex bracket (this code), withdrawal >= 80 m"),
+        Case("paper-withdrawal-650m", paper_at_650_m(1.0, 80.0), 50.74, 0.02,
+             "IPOPT and the convex bracket (two solvers), withdrawal >= 80 m"),
         Case("meditch-tmin0", meditch(0.0, max_tilt_deg=180.0), cf0["fuel_kg"],
              5e-4 * cf0["fuel_kg"],
              "closed form (free fall, full thrust): m_f = 0.39535, the published 0.3953",

@@ -116,7 +116,7 @@ def test_closed_form_lands_when_integrated(tmin_frac):
 
 def test_resolve_new_state_without_rebuild():
     """One transcription, a new initial state through its bounds and parameter."""
-    pr = CASES["paper-withdrawal"].problem
+    pr = CASES["paper-withdrawal-650m"].problem
     nlp = Ipopt3Dof(pr, 60)
     r0, v0 = (0.0, 0.0, 700.0), (3.0, 1.0, -35.0)
     import dataclasses

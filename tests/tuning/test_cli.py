@@ -43,7 +43,8 @@ def test_json_keys(tmp_path):
     assert set(d["vehicle"]) >= {"wet_mass_kg", "dry_mass_kg", "thrust_min_N", "thrust_max_N",
                                  "exhaust_velocity_m_s", "gravity_m_s2", "max_tilt_deg"}
     assert set(d["scenario"]) >= {"r0_m", "v0_m_s", "vf_m_s", "withdrawal_min_m"}
-    assert d["scenario"]["r0_m"] == [0.0, 0.0, 650.0]
+    # the same file means the same start: the separation state the flight loop reaches
+    assert d["scenario"]["r0_m"] == list(load_problem("paper-worst").scenario.r0_m)
     assert d["scenario"]["vf_m_s"] == [0.0, 0.0, -2.0]
     assert png.stat().st_size > 1000
 
