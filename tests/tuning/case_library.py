@@ -165,9 +165,10 @@ def case_library() -> list[Case]:
     return [
         Case("paper-worst-650m", paper_at_650_m(20.0), 51.25, 0.02,
              "3-DoF 51.25 kg: IPOPT and the convex problem within 0.01 % (two solvers)"),
-        Case("paper-worst", load_problem("paper-worst"), 49.12, 0.02,
-             "from the flight loop's separation state (597 m, 29.9 m/s down, 1498.1 kg): IPOPT "
-             "and the convex bracket 49.114-49.122 kg (two solvers)"),
+        Case("paper-worst", load_problem("paper-worst"), 48.86, 0.02,
+             "from the flight loop's separation state with the ESKF navigation (591 m, 29.9 m/s "
+             "down, 1498.1 kg): IPOPT 48.862 and the convex bracket 48.859-48.867 kg (two "
+             "solvers); 49.12 kg from the 597 m of the scalar navigation"),
         Case("acikmese2007", load_problem("acikmese2007"), 398.10, 0.1,
              "issue 11: 398.10 kg; Açıkmeşe & Ploen 2007: feasible within 400 kg", 77.6),
         Case("paper-withdrawal-650m", paper_at_650_m(1.0, 80.0), 50.74, 0.02,
