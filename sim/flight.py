@@ -60,6 +60,7 @@ from .flight_kernel import (
     R_T_STOP,
     R_X,
     R_X_CONTACT,
+    R_X_CONTACT_ROW,
     R_X_SEP,
     STATUS_MORE_NOISE,
     STATUS_NONFINITE,
@@ -99,6 +100,8 @@ class Landing:
     """(NX,) true state at the first foot contact (NaN: none), the one the limits judge."""
     contact_telemetry: np.ndarray
     """(T_SIZE,) the TMI row of the contact cycle (NaN: none)."""
+    x_contact_row: np.ndarray
+    """(NX,) true state at the time of ``contact_telemetry``: the start of the contact cycle."""
     separation_point_L_m: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
 
     def plot(self, ax=None):
@@ -294,7 +297,7 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
               - (float(r[R_T_SEP]) if separated else 0.0))
     return Landing(report, Telemetry(rec_tm if record else tm), t_rows,
                    rec_truth[:, :layout.NX].copy(), rec_truth[:, layout.NX:].copy(), x,
-                   x_contact, tm_contact,
+                   x_contact, tm_contact, r[R_X_CONTACT_ROW:R_X_CONTACT_ROW + layout.NX].copy(),
                    x_sep[layout.R_L] if x_sep is not None else np.full(3, np.nan))
 
 

@@ -67,7 +67,9 @@ R_MODE_T, R_MODE_MASS, R_NAV = 11, 23, 35
 R_X = R_NAV + 4
 R_X_SEP = R_X + layout.NX
 R_X_CONTACT = R_X_SEP + layout.NX
-R_SIZE = R_X_CONTACT + layout.NX
+R_X_CONTACT_ROW = R_X_CONTACT + layout.NX
+"""The true state at the start of the contact cycle: the time of the contact TMI row."""
+R_SIZE = R_X_CONTACT_ROW + layout.NX
 CAUSES = ("", "fuel-exhausted", "timeout")
 STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
 N_TRUTH = layout.NX + 4
@@ -112,6 +114,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
                                  np.empty(nx), np.empty(10))
     x_sep, x_contact = np.full(nx, math.nan), np.full(nx, math.nan)
+    x_contact_row = np.full(nx, math.nan)
+    u_prev = np.zeros(layout.NU)
     cmd = np.zeros(M_SIZE)
     dth, dv, dth_true, dv_true = np.empty(3), np.empty(3), np.zeros(3), np.empty(3)
     f_b, touch, heights = np.empty(3), np.zeros(8), np.empty(4)
@@ -120,6 +124,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     if separated:
         x_sep[:] = xb[0]
     u[0, layout.RISER_ATTACHED] = 0.0 if separated else 1.0
+    u_prev[:] = u[0]
     _rhs(xb[0], u[0], p[0], c, xdot, aux)
     f_b[:] = aux[0:3]
     for i in range(3):
@@ -186,6 +191,13 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
         u[0, 3] = 1.0 if on else 0.0
         for j in range(8):
             u[0, 4 + j] = cmd[M_LTE + j] if propellant_left else 0.0
+        jumped = False  # an input that steps the force (an LTE, the riser): the IMU's trapezoid
+        for j in range(4, layout.NU):  # starts from the force under the new input
+            jumped = jumped or u[0, j] != u_prev[j]
+            u_prev[j] = u[0, j]
+        if jumped:
+            _rhs(x, u[0], p[0], c, xdot, aux)
+            f_b[:] = aux[0:3]
 
         y = xn[0]
         y[:] = x
@@ -221,6 +233,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
             if near and foot_heights(x, feet, gx, gy, heights) <= 0.0:
                 t_contact = t
                 x_contact[:] = x
+                x_contact_row[:] = xn[0]  # before the step, as the navigation of the row
                 telemetry_row(o, ns, nc, us, ks, cmd, tm_contact)
         else:  # on the legs: until at rest, tipped over, or out of time
             speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
@@ -241,6 +254,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     out[R_X:R_X + nx] = xb[0]
     out[R_X_SEP:R_X_SEP + nx] = x_sep
     out[R_X_CONTACT:R_X_CONTACT + nx] = x_contact
+    out[R_X_CONTACT_ROW:R_X_CONTACT_ROW + nx] = x_contact_row
     out[R_MODE_T:R_MODE_T + 12] = us[U_MODE_T:U_MODE_T + 12]
     out[R_NAV], out[R_NAV + 1], out[R_NAV + 2], out[R_NAV + 3] = (
         ns[N_H], ns[N_V], ns[N_V + 1], ns[N_V + 2])

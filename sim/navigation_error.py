@@ -7,17 +7,9 @@ error is the estimate minus the truth: the TMI row of the contact cycle (``h_nav
 (``Landing.x_contact``). The attitude error is the angle of the rotation between the true and the
 navigation quaternions (either sign of a quaternion is the same attitude).
 
-Timing: a TMI row is written at the start of its cycle (the navigation then stands at the time of
-the DVDM sample it has just used), the truth row after the plant step, one control cycle later.
-:func:`navigation_error` compares like with like when given the truth at the row's time (in a
-recorded landing, ``landing.x[k - 1]`` for TMI row ``k``). :func:`navigation_error_at_contact`
-does so for a recorded landing. Without recording, the truth before the contact step is not
-kept (``Landing.x_contact`` is the state after it), so it moves ``x_contact``'s position back by
-``v dt`` and keeps its velocity and attitude: what is left over is the velocity change of the
-contact step, ``a dt`` plus the legs' first impulse when the feet touch within the step: over the
-200 cases of seed 2026, exact mean 0.033 m/s (p95 0.071), without recording 0.054 (p95 0.101), up
-to 0.154 m/s more. Keeping the true state at the contact row's time in the flight kernel (the state
-at the start of the contact cycle) would make the two exact and equal.
+Timing: a TMI row is written after its cycle's onboard step, before the plant step; the flight
+loop keeps the true state at that time for the contact row (``Landing.x_contact_row``), so the
+figure is exact with or without recording.
 """
 
 from __future__ import annotations
@@ -32,7 +24,6 @@ from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.telemetry import T_H, T_Q, T_VR, T_VX, T_VY
 
 from .flight import Landing
-from .noise import CONTROL_CYCLE_S
 from .scenario import Scenario
 
 
@@ -68,18 +59,10 @@ def navigation_error(tm_row: np.ndarray, x: np.ndarray, terrain: Terrain) -> Nav
 
 
 def navigation_error_at_contact(landing: Landing, scenario: Scenario) -> NavigationError:
-    """Navigation error at the first foot contact: the contact TMI row against ``x_contact``.
+    """Navigation error at the first foot contact: the contact TMI row against the truth then.
 
-    Exact for a recorded landing (the truth at the contact row's time); with ``record=False``
-    approximate, see "Timing" above. NaN in every field for a flight that never reached the
-    ground.
+    NaN in every field for a flight that never reached the ground.
     """
     terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    x_contact = np.asarray(landing.x_contact, dtype=float)
-    rows = np.flatnonzero((landing.x == x_contact).all(axis=1)) if len(landing.x) else ()
-    if len(rows) and rows[0] > 0:
-        x = landing.x[rows[0] - 1]
-    else:
-        x = x_contact.copy()
-        x[layout.R_L] -= x[layout.V_L] * CONTROL_CYCLE_S  # the truth at the contact row's time
-    return navigation_error(np.asarray(landing.contact_telemetry), x, terrain)
+    return navigation_error(np.asarray(landing.contact_telemetry),
+                            np.asarray(landing.x_contact_row), terrain)

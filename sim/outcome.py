@@ -130,8 +130,9 @@ class CaseOutcome:
         The withdrawal limit was judged (the paper requires the manoeuvre).
     resting_tilt_deg, engine_stop_s
         [deg] tilt where the lander came to rest; [s] from first contact to the engine "Stop".
-    nav_velocity_error_m_s, nav_height_error_m
-        The navigation's errors at first contact (velocity norm, height above the ground).
+    nav_velocity_error_m_s, nav_height_error_m, nav_attitude_error_deg
+        The navigation's errors at first contact (velocity norm, height above the ground,
+        attitude angle).
     faults
         :meth:`sim.campaign.faults.FaultDraw.as_record` of the case.
     wall_time_s
@@ -166,6 +167,7 @@ class CaseOutcome:
     engine_stop_s: float = math.nan
     nav_velocity_error_m_s: float = math.nan
     nav_height_error_m: float = math.nan
+    nav_attitude_error_deg: float = math.nan
     faults: str = ""
     wall_time_s: float = math.nan
 

@@ -8,6 +8,7 @@ import sys
 
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.flight import fly
+from marsbrake.sim.navigation_error import navigation_error_at_contact
 from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
 from marsbrake.studies import checks
@@ -108,7 +109,10 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(format_report(scenario.name, result.report))
     if args.json:
-        atomic_write_text(args.json, json.dumps(result.report.as_dict(), indent=2) + "\n")
+        report = result.report.as_dict()
+        report["navigation_error_at_contact"] = navigation_error_at_contact(
+            result, scenario).as_dict()
+        atomic_write_text(args.json, json.dumps(report, indent=2) + "\n")
     if args.telemetry:
         result.telemetry.write_csv(args.telemetry)
     if args.plot:

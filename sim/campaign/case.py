@@ -34,10 +34,10 @@ from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.guidance import engine_start_height
-from marsbrake.gnc.telemetry import T_H, T_VR, T_VX, T_VY
 
 from ..flight import Landing, fly
 from ..outcome import CaseOutcome, make_outcome
+from ..navigation_error import navigation_error_at_contact
 from ..report import NonFiniteStateError
 from ..scenario import Scenario
 from .config import CampaignConfig
@@ -150,15 +150,6 @@ def fly_case_result(config: CampaignConfig,
     return fly(scenario, **kwargs, record=True), faults, scenario
 
 
-def _navigation_error(landing: Landing, scenario: Scenario) -> tuple[float, float]:
-    """[m], [m/s] navigation height and velocity errors at first contact (TMI row, true state)."""
-    terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-    tm, x = landing.contact_telemetry, landing.x_contact
-    h_err = abs(tm[T_H] - terrain.height_m(x[0:3]))
-    v_err = float(np.linalg.norm(tm[[T_VX, T_VY, T_VR]] - x[3:6]))
-    return h_err, v_err
-
-
 def fly_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
     """Fly one case and judge it against ``config.limits``: the campaign's case function."""
     scenario, kwargs, faults = case_inputs(config, case_id)
@@ -166,12 +157,13 @@ def fly_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
         landing = fly(scenario, **kwargs, record=False)
     except NonFiniteStateError as exc:
         return CaseOutcome.failed(case_id, f"non-finite: {exc}")
-    return _judge(config, case_id, landing.report, faults, _navigation_error(landing, scenario))
+    return _judge(config, case_id, landing.report, faults,
+                  navigation_error_at_contact(landing, scenario))
 
 
 def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:
     flight_cause = r.cause if r.cause in ("fuel-exhausted", "timeout", "tipped-over") else ""
-    h_err, v_err = navigation_error
+    v_err, h_err, att_err = navigation_error
     provisional = make_outcome(
         case_id, config.limits, vertical_speed_m_s=r.vertical_speed_m_s,
         horizontal_speed_m_s=r.horizontal_speed_m_s, tilt_deg=r.tilt_deg, fuel_kg=r.fuel_kg,
@@ -180,7 +172,8 @@ def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:
         mode_times_s={ip: t for ip, t in r.mode_times_s.items() if 6 <= ip <= 11},
         flight_cause=flight_cause, faults=faults.as_record(),
         withdrawal_judged=r.withdrawal_judged, resting_tilt_deg=r.resting_tilt_deg,
-        engine_stop_s=r.engine_stop_s, nav_velocity_error_m_s=v_err, nav_height_error_m=h_err)
+        engine_stop_s=r.engine_stop_s, nav_velocity_error_m_s=v_err, nav_height_error_m=h_err,
+        nav_attitude_error_deg=att_err)
     if provisional.success or flight_cause:
         return provisional
     if h_err > NAV_ERROR_LIMITS[0] or v_err > NAV_ERROR_LIMITS[1]:

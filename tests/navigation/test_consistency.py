@@ -31,12 +31,12 @@ EXPECTED = {
     # chi2(3N)/N, two-sided 95 %, N = 200 (Bar-Shalom et al. 2001, sec. 5.4.2)
     "band": tuple(stats.chi2.ppf([0.025, 0.975], 3 * N_CASES) / N_CASES),
     # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026, on the loop with
-    # the swinging canopy (main at 4d1f815): 3.40 3.68 2.95 3.00 3.42 4.32 3.64 3.28 3.16 3.44 |
-    # 3.11 (mean of the 11: 3.40, 5 of 11 within the band; with the kinematic parachute of 56044da
-    # 3.02 and 9 of 11). The per-case NEES has heavier tails than chi2(3) (the dispersed DVDM
-    # noise scale U(0.5, 1.5), unknown to the filter per case), and the IMU truth model's
-    # trapezoid increments step the velocity by 0.0145 m/s at the riser release, which no sensor
-    # figure covers (docs/navigation.md). Seed 2026, the project's campaign seed, is the test's.
+    # the swinging canopy and the IMU increments integrated from the force under each cycle's
+    # inputs (the riser release and the LTE steps no longer leak into the trapezoid): 3.12 3.27
+    # 2.49 2.76 2.85 3.92 3.51 2.81 3.17 3.07 | 3.07 (mean of the 11: 3.09, 8 of 11 within the
+    # band; before that IMU fix 3.40, 5 of 11). The per-case NEES has heavier tails than chi2(3)
+    # (the dispersed DVDM noise scale U(0.5, 1.5), unknown to the filter per case).
+    # Seed 2026, the project's campaign seed, is the test's.
     # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
     # sensor figure) to cover the attitude error they cannot see: far below the band (0.57)
     "scalar_nees_below": 1.5,

@@ -63,6 +63,14 @@ def test_simulate_writes_json_telemetry_and_plot(tmp_path, capsys):
                 "max_chamber_thrust_difference_N", "wall_time_s"):
         assert key in report
     assert set(report["touchdown"]) == {"vertical_speed_m_s", "horizontal_speed_m_s", "tilt_deg"}
+    # the flight to rest, the withdrawal judgement, the navigation at contact, the separation
+    assert report["withdrawal_judged"] is True and report["at_rest"] is True
+    assert 0.0 <= report["engine_stop_s"] <= 0.05 and report["resting_tilt_deg"] < 7.0
+    assert set(report["navigation_error_at_contact"]) == {"velocity_m_s", "height_m",
+                                                          "attitude_deg"}
+    assert set(report["separation"]) == {"r_m", "v_m_s", "mass_kg", "t_s"}
+    assert report["warmup_fuel_kg"] + report["fuel_from_separation_kg"] == pytest.approx(
+        report["fuel_kg"], rel=1e-12)
     assert report["success"] is True
     header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
     assert header[:6] == ["t_s", "ip", "h_nav_m", "Vr_nav_m_s", "Vx_nav_m_s", "Vy_nav_m_s"]
