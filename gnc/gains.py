@@ -12,12 +12,39 @@ angles are positive for a positive torque about their body axis (TCC1 about Z_b,
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
 from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
+
+_DEG = 3.141592653589793 / 180.0
+TUNING_GROUPS = ("vertical", "horizontal", "attitude", "lte")
+"""Named groups of tunable fields (``all`` is every tunable field; docs/tuning.md)."""
+
+
+def tunable(declared, lo: float, hi: float, group: str | None, log: bool = False):
+    """Add tuning bounds to a declared field (``positive(...)``, ``bounded(...)``, ...).
+
+    Parameters
+    ----------
+    declared
+        The field as :mod:`marsbrake.tomlio` declares it (its rule and plausibility range are
+        kept as they are).
+    lo, hi
+        Tuning bounds, SI (the field's own units), within the plausibility range.
+    group
+        One of :data:`TUNING_GROUPS`, or None (tunable by dotted name and ``all`` only).
+    log
+        Search the field on a log scale (a gain that matters by ratio, not by difference).
+    """
+    if group is not None and group not in TUNING_GROUPS:
+        raise ValueError(f"unknown tuning group {group!r}")
+    meta = {**declared.metadata, "tune": (float(lo), float(hi)), "log": bool(log),
+            "group": group}
+    return dataclasses.field(default=declared.default, metadata=meta)
 
 
 @dataclass(frozen=True)
@@ -26,11 +53,11 @@ class VerticalGains:
 
     gravity_m_s2: float = positive(range=(0.1, 30.0))
     """[m/s^2] g_m, the onboard constant; plausible 0.1 - 30."""
-    a_pr_m_s2: float = positive(range=(0.1, 100.0))
+    a_pr_m_s2: float = tunable(positive(range=(0.1, 100.0)), 5.5, 10.0, "vertical")
     """[m/s^2] A_pr, programmed apparent acceleration of intense braking; 0.1 - 100."""
-    h_k_m: float = nonnegative(range=(0.0, 1.0e4))
+    h_k_m: float = tunable(nonnegative(range=(0.0, 1.0e4)), 4.0, 20.0, "vertical")
     """[m] height at which intense braking ends; 0 - 10 km."""
-    t_max_s: float = positive(range=(0.0, 600.0))
+    t_max_s: float = tunable(positive(range=(0.0, 600.0)), 3.0, 20.0, "vertical")
     """[s] duration of the first part of the withdrawal manoeuvre, from loop closure; <= 600."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
@@ -40,11 +67,11 @@ class VerticalGains:
     """[rad] TCD angle Del1 for the warm-up (ip = 3..8)."""
     forecast_cycles: int = positive()
     """[-] consecutive cycles with dt_tr < 0 needed for "Start"."""
-    v_cpc_m_s: float = positive()
+    v_cpc_m_s: float = tunable(positive(), 1.0, 2.8, "vertical")
     """[m/s] V_cpc, the final-segment (contact) descent speed."""
-    dv0_m_s: float = nonnegative()
+    dv0_m_s: float = tunable(nonnegative(), 0.0, 4.0, "vertical")
     """[m/s] Delta V0 of the final segment, Delta V = Delta V0 exp(-t / T)."""
-    dv_time_constant_s: float = positive()
+    dv_time_constant_s: float = tunable(positive(), 0.2, 1.5, "vertical")
     """[s] T of the final segment."""
 
     def __post_init__(self) -> None:
@@ -73,26 +100,31 @@ class DriveLimits:
 class SegmentGains:
     """Settings of one control segment ip = 9, 10 or 11 (UPR forms them per segment)."""
 
-    s_vr_rad_per_m_s: float = nonnegative(range=(0.0, 100.0))
+    s_vr_rad_per_m_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.03, 1.0, "vertical",
+                                     log=True)
     """[rad/(m/s)] S_vr, TCD angle per m/s of descent-speed excess; <= 100 rad/(m/s)."""
-    s_int_rad_per_m: float = nonnegative(range=(0.0, 100.0))
+    s_int_rad_per_m: float = tunable(nonnegative(range=(0.0, 100.0)), 0.005, 0.5, "vertical",
+                                    log=True)
     """[rad/m] S_int, TCD angle per metre of integrated excess; <= 100 rad/m."""
-    del_ip_rad: float = nonnegative(range=(0.0, 3.0 * 3.141592653589793))
+    del_ip_rad: float = tunable(nonnegative(range=(0.0, 3.0 * 3.141592653589793)), 0.0,
+                                 120.0 * _DEG, None)
     """[rad] Del_ip, TCD angle of the segment's nominal thrust; 0 - 540 deg."""
     # The TCC law per tilt axis (paper sec. 3.2.4, Del_PRT(2) and Del_PRT(3)): body Y_b is
     # turned by TCC2 (chambers 2 <-> 4), Z_b by TCC1 (chambers 1 <-> 3); each field pair is
     # (Y_b, Z_b), consecutive so that the law indexes them by axis.
-    sn_y: float = nonnegative(range=(0.0, 1.0e3))
+    sn_y: float = tunable(nonnegative(range=(0.0, 1.0e3)), 0.5, 30.0, "attitude", log=True)
     """[rad/rad] Sn about Y_b, TCC2 angle per radian of attitude error; <= 1000."""
-    sn_z: float = nonnegative(range=(0.0, 1.0e3))
+    sn_z: float = tunable(nonnegative(range=(0.0, 1.0e3)), 0.5, 30.0, "attitude", log=True)
     """[rad/rad] Sn about Z_b, TCC1 angle per radian of attitude error; <= 1000."""
-    t_y_s: float = nonnegative(range=(0.0, 100.0))
+    t_y_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.2, 5.0, "attitude", log=True)
     """[s] T about Y_b, rate-damping time of the TCC law; <= 100 s."""
-    t_z_s: float = nonnegative(range=(0.0, 100.0))
+    t_z_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.2, 5.0, "attitude", log=True)
     """[s] T about Z_b; <= 100 s."""
-    s_y_per_s: float = nonnegative(range=(0.0, 1.0e3))
+    s_y_per_s: float = tunable(nonnegative(range=(0.0, 1.0e3)), 0.1, 15.0, "attitude",
+                                 log=True)
     """[1/s] S about Y_b, TCC angle per radian-second of integrated attitude error; <= 1000."""
-    s_z_per_s: float = nonnegative(range=(0.0, 1.0e3))
+    s_z_per_s: float = tunable(nonnegative(range=(0.0, 1.0e3)), 0.1, 15.0, "attitude",
+                                 log=True)
     """[1/s] S about Z_b; <= 1000."""
     delk24_0_rad: float = bounded(-0.8, 0.8)
     """[rad] DelK24_0, constant TCC2 angle added to the law (a known thrust-axis offset);
@@ -105,9 +137,11 @@ class SegmentGains:
 class HorizontalGains:
     """C_3 horizontal-speed and orientation program (paper sec. 3.2.2)."""
 
-    kvn_rad_per_m_s: float = nonnegative()
+    kvn_rad_per_m_s: float = tunable(nonnegative(), 0.3 * _DEG, 10.0 * _DEG, "horizontal",
+                                    log=True)
     """[rad/(m/s)] kvn = S_vx = S_vy, tilt per m/s of horizontal-speed error."""
-    kvn_int_rad_per_m: float = nonnegative()
+    kvn_int_rad_per_m: float = tunable(nonnegative(), 0.005 * _DEG, 1.0 * _DEG, "horizontal",
+                                      log=True)
     """[rad/m] integral of the horizontal-speed error (thrust-eccentricity compensation; not in
     the paper's law). Reset to zero when intense braking begins (ip = 10): what it gathered
     during the deflection manoeuvre would otherwise act as a position loop."""
@@ -117,7 +151,7 @@ class HorizontalGains:
     """[m/s] Vn_min: above it the programmed speed is 0 from the start (paper: 8)."""
     vn_zero_lead_s: float = nonnegative()
     """[s] Vn_pr = 0 this long before the forecast transition to intense braking (paper: 1.5)."""
-    f_max_rad: float = positive()
+    f_max_rad: float = tunable(positive(), 5.0 * _DEG, 25.0 * _DEG, "horizontal")
     """[rad] F_max, limit of the required deviation from the vertical (paper: 15 deg)."""
     tilt_rate_max_rad_s: float = positive()
     """[rad/s] W_max, rate limit of the programmed tilt (paper Fig. 10: 10 deg/s)."""
@@ -127,11 +161,11 @@ class HorizontalGains:
 class LteGains:
     """C_2: stabilisation-engine flags from a PD law with a dead zone (paper sec. 3.2.4)."""
 
-    dead_zone_rad: float = positive()
+    dead_zone_rad: float = tunable(positive(), 0.5 * _DEG, 8.0 * _DEG, "lte", log=True)
     """[rad] dead zone of the pitch/yaw PD signal (paper: 3 deg)."""
-    roll_dead_zone_rad: float = positive()
+    roll_dead_zone_rad: float = tunable(positive(), 0.2 * _DEG, 5.0 * _DEG, "lte", log=True)
     """[rad] dead zone of the roll PD signal (roll is always held by the LTEs)."""
-    t_s: float = nonnegative()
+    t_s: float = tunable(nonnegative(), 0.1, 5.0, "lte", log=True)
     """[s] derivative time of the PD signal Er - T W."""
 
 

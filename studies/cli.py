@@ -13,7 +13,6 @@ import importlib
 import sys
 
 from marsbrake.studies.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Interrupted, UsageError
-
 from marsbrake.tomlio import ConfigError
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int
@@ -22,6 +21,8 @@ COMMANDS = {
     "optimal": "marsbrake.studies.cmd_optimal",
     "simulate": "marsbrake.studies.cmd_simulate",
     "montecarlo": "marsbrake.studies.cmd_montecarlo",
+    "tune": "marsbrake.studies.cmd_tune",
+    "verify": "marsbrake.studies.cmd_verify",
 }
 EPILOG = ("exit codes: 0 done, 1 a check failed, 2 bad input, 3 no solution, "
           "4 interrupted (cluster lost; resume the run directory)")

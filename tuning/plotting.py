@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from marsbrake.dynamics import layout, tilt_rad
 
 from .ipopt_3dof import ReferenceSolution
@@ -64,3 +65,42 @@ def plot_reference(ref: ReferenceSolution, path: str | Path, title: str = "") ->
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_convergence(rows: list[dict[str, float]], path: str | Path, ax=None):
+    """Draw the objective of every candidate and the best so far against the candidate index.
+
+    ``rows`` are the history rows (:class:`.optimizers.History`); with ``ax`` the curves go on
+    that axis and nothing is written, else a PNG is written to ``path``. Returns the axis.
+    """
+    import matplotlib
+
+    if ax is None:
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+    obj = np.array([r["objective"] for r in rows])
+    idx = np.arange(obj.size)
+    phase = np.array([r.get("phase", 0.0) for r in rows])
+    for value, label in ((0.0, "CMA-ES"), (1.0, "differential evolution"), (2.0, "polish")):
+        sel = phase == value
+        if sel.any():
+            ax.scatter(idx[sel], obj[sel], s=8, alpha=0.5, label=label)
+    ax.plot(idx, np.minimum.accumulate(obj), color="k", label="best so far")
+    if obj.size and obj[0] > 0:
+        ax.axhline(obj[0], color="grey", ls="--", lw=1, label="base set")
+    if obj.size and np.all(obj > 0):
+        ax.set_yscale("log")
+    ax.set(xlabel="candidate", ylabel="objective [kg] (mean fuel + penalty)",
+           title="gain search convergence")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    if own:
+        fig.tight_layout()
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return ax

@@ -1,0 +1,202 @@
+"""Search the gains against a dispersed campaign, verify the best set, and export it.
+
+The search (``--optimizer cma|de``, then a local polish) minimises the objective of
+:mod:`marsbrake.tuning.objective` over the gains chosen by ``--params`` (groups or dotted
+names), every candidate flying the same ``--cases`` cases (common random numbers). Each
+candidate is a row of the history CSV (``--history``, default ``runs/tune/NAME-history.csv``),
+from which ``--resume HISTORY`` continues an interrupted search to the same result (the search
+options come from the history). The best set is written to ``runs/tune/NAME-best.toml``
+(unverified), then verified beside the base set on fresh cases (another seed): clean, and each
+fault class alone. It is exported to ``--out`` (atomically) only when no clean case fails and no
+fault class does worse than the base set; else exit 1, naming what failed. Every input and
+output path is checked before the first flight (exit 2, one line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from importlib import metadata
+from pathlib import Path
+
+from marsbrake import tomlio
+from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.sim.campaign.config import CampaignConfig
+from marsbrake.sim.campaign.faults import parse_faults
+from marsbrake.sim.campaign.store import versions
+from marsbrake.studies import checks
+from marsbrake.studies.cmd_verify import check_campaign_options
+from marsbrake.studies.errors import Interrupted, UsageError
+from marsbrake.tuning.export import export, export_header, snap, verify
+from marsbrake.tuning.objective import EXCESSES, CampaignObjective, Evaluation
+from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
+from marsbrake.tuning.search_space import search_space
+
+BUDGETS = {  # evaluations, cases per candidate, verification cases clean / per fault class
+    "quick": (120, 100, 400, 100),
+    "full": (1200, 200, 2000, 2000),
+}
+SEED_DEFAULT = 2026
+VERIFY_SEED_OFFSET = 1_000_003
+RUNS = Path("runs") / "tune"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``marsbrake tune``."""
+    parser.add_argument("--params", metavar="LIST",
+                        help="groups (vertical, horizontal, attitude, lte, all) or dotted gains, "
+                             "comma-separated (default all)")
+    parser.add_argument("--optimizer", choices=OPTIMIZERS, help="cma (default) or de")
+    parser.add_argument("--budget", metavar="quick|full|N",
+                        help="quick (default, <= 5 min on 2 cores), full (<= 45 min), or N "
+                             "candidates")
+    parser.add_argument("--cases", type=int, metavar="N", help="cases per candidate")
+    parser.add_argument("--faults", metavar="LIST", help="faults in the search's cases")
+    parser.add_argument("--seed", type=int, metavar="S",
+                        help=f"seed of the search's cases and of the optimiser "
+                             f"(default {SEED_DEFAULT})")
+    parser.add_argument("--gains", metavar="FILE", help="base gain set (default: paper)")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="K", help="local worker processes")
+    where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://HOST:PORT")
+    parser.add_argument("--resume", metavar="HISTORY", help="continue a search from its history")
+    parser.add_argument("--history", metavar="CSV",
+                        help="history file (default runs/tune/NAME-history.csv)")
+    parser.add_argument("--verify-n", type=int, metavar="N", dest="verify_n",
+                        help="verification cases, clean (quick 400, full 2000)")
+    parser.add_argument("--verify-fault-n", type=int, metavar="N", dest="verify_fault_n",
+                        help="verification cases per fault class (quick 100, full 2000; 0: none)")
+    parser.add_argument("--plot", metavar="PNG",
+                        help="convergence plot (default runs/tune/NAME-convergence.png)")
+    parser.add_argument("--out", metavar="results/gains/NAME.toml", required=True,
+                        help="the gain file to export")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _search_meta(args: argparse.Namespace) -> dict:
+    """Return what defines the search (the history's header), from the options."""
+    budget = "quick" if args.budget is None else args.budget
+    if budget in BUDGETS:
+        n_eval, cases = BUDGETS[budget][:2]
+    else:
+        try:
+            n_eval, cases = int(budget), BUDGETS["quick"][1]
+        except ValueError:
+            raise UsageError(f"--budget must be quick, full or a number, got {budget!r}") from None
+        if not 2 <= n_eval <= 100_000:
+            raise UsageError(f"--budget must be within [2, 100000] candidates, got {n_eval}")
+    if args.cases is not None:
+        if not 1 <= args.cases <= 100_000:
+            raise UsageError(f"--cases must be within [1, 100000], got {args.cases}")
+        cases = args.cases
+    base = load_gains(checks.input_file("--gains", args.gains))
+    return {"params": args.params or "all", "optimizer": args.optimizer or "cma",
+            "budget": budget, "evaluations": n_eval, "cases": cases,
+            "seed": SEED_DEFAULT if args.seed is None else args.seed,
+            "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
+
+
+def _resume_meta(args: argparse.Namespace) -> dict:
+    given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
+                         "history") if getattr(args, o) is not None]
+    if given:
+        raise UsageError(f"--resume takes the search from HISTORY; drop "
+                         f"{', '.join('--' + g for g in given)}")
+    return read_meta(checks.input_file("--resume", args.resume))
+
+
+def _paths(args: argparse.Namespace, stem: str) -> tuple[Path, Path, Path]:
+    history = Path(args.resume or args.history or RUNS / f"{stem}-history.csv")
+    plot = Path(args.plot or RUNS / f"{stem}-convergence.png")
+    best = RUNS / f"{stem}-best.toml"
+    for opt, p in (("--history", history), ("--plot", plot), ("best", best)):
+        checks.output_file(opt, p)
+    return history, plot, best
+
+
+def run(args: argparse.Namespace) -> int:
+    """Search, verify, export; print the figures (wall time, landings/s, objectives)."""
+    check_campaign_options(argparse.Namespace(n=None, seed=args.seed, workers=args.workers,
+                                              scheduler=args.scheduler))
+    out = checks.output_file("--out", args.out)
+    if out.suffix != ".toml":
+        raise UsageError(f"--out {out}: must name a .toml gain file")
+    meta = _resume_meta(args) if args.resume else _search_meta(args)
+    base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
+    space = search_space(base, meta["params"])
+    settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]))
+    quick = BUDGETS.get(meta["budget"], BUDGETS["quick"])
+    n_verify = quick[2] if args.verify_n is None else args.verify_n
+    n_fault = quick[3] if args.verify_fault_n is None else args.verify_fault_n
+    if not 1 <= n_verify <= 1_000_000 or not 0 <= n_fault <= 1_000_000:
+        raise UsageError("--verify-n must be >= 1 and --verify-fault-n >= 0")
+    history_path, plot_path, best_path = _paths(args, out.stem)
+    empty = Evaluation(0.0, 0.0, 0.0, 0.0, 0, 0, {k: 0.0 for k in EXCESSES},
+                       {k: 0.0 for k in space.names})
+    history = History(history_path, meta, space.size, list(empty.columns()),
+                      resume=bool(args.resume))
+    for row in history.rows:  # a recorded candidate must still be a legal gain set
+        space.check_values({k: row.get(f"gain.{k}", float("nan")) for k in space.names})
+    config = CampaignConfig(n=int(meta["cases"]), seed=settings.seed,
+                            faults=tuple(meta["faults"]), gains=base)
+    t0 = time.perf_counter()
+    try:
+        with CampaignObjective(space, config, args.workers, args.scheduler) as objective:
+            result = run_search(objective, space.to_unit(base), settings, history,
+                                progress=not args.no_progress,
+                                status=lambda: f"{objective.landings_per_s:.0f} landings/s")
+            rate, landings = objective.landings_per_s, objective.landings
+        search_s = time.perf_counter() - t0
+        best = snap(space.from_unit(result.best_u, name=out.stem))
+        base_row = history.rows[0]
+        print(f"search: {result.n_evaluations} candidates ({result.n_replayed} from the history)"
+              f" x {config.n} cases, {landings} landings flown in {search_s:.1f} s, "
+              f"{rate:.0f} landings/s")
+        print(f"objective: base set {base_row['objective']:.3f} kg (fuel mean "
+              f"{base_row['fuel_mean_kg']:.2f} kg), best {result.best.objective:.3f} kg (fuel "
+              f"mean {result.best.columns()['fuel_mean_kg']:.2f} kg), same {config.n} cases")
+        tomlio.atomic_write_text(best_path, tomlio.dumps(best, "unverified best candidate of "
+                                                         f"the search in {history_path}"))
+        from marsbrake.tuning.plotting import plot_convergence
+
+        plot_convergence(history.rows, plot_path)
+        faults = tuple(parse_faults("all")) if n_fault else ()
+        vseed = (settings.seed + VERIFY_SEED_OFFSET) % 2**63
+        kw = dict(faults=faults, n_faults=n_fault or None, workers=args.workers,
+                  scheduler=args.scheduler, progress=not args.no_progress)
+        tuned_v = verify(best, n_verify, vseed, **kw)
+        base_v = verify(base, n_verify, vseed, **kw)
+    except KeyboardInterrupt:
+        raise Interrupted(f"search stopped; nothing exported; continue with marsbrake tune "
+                          f"--resume {history_path} --out {out}") from None
+    problems = []
+    clean = tuned_v.classes[0].result.statistics
+    if clean.n_success < clean.n_cases:
+        problems += tuned_v.classes[0].problems()
+    for t, b in zip(tuned_v.classes[1:], base_v.classes[1:]):
+        if t.result.statistics.n_success < b.result.statistics.n_success:
+            problems.append(f"{t.name}: {t.result.statistics.n_success} cases within the "
+                            f"limits, the base set {b.result.statistics.n_success}")
+    for label, v in (("tuned", tuned_v), ("base", base_v)):
+        for c in v.classes:
+            s = c.summary()
+            print(f"verify {label} {c.name}: {s['n_success']}/{s['n_cases']}, 90 % lower bound "
+                  f"{s['lower_bound_90']:.4f}, fuel mean {s['fuel_mean_kg']:.2f} kg")
+    if problems:
+        for p in problems:
+            print(f"fails: {p}")
+        print(f"not exported: the best candidate is in {best_path}")
+        return 1
+    search = {**{k: v for k, v in meta.items() if k != "base_gains"},
+              "base_gains": base.name, "candidates": result.n_evaluations,
+              "objective_best_kg": result.best.objective,
+              "objective_base_kg": base_row["objective"], "verify_seed": vseed,
+              "search_campaign_hash": config.hash, "bounds": space.bounds_table(),
+              "versions": {**versions(), "cma": metadata.version("cma")},
+              "history": str(history_path)}
+    export(best, out, export_header(best, search, tuned_v, base_v))
+    print(f"exported {out}")
+    print(json.dumps({"wall_time_s": round(time.perf_counter() - t0, 1),
+                      "landings_per_s": round(rate, 1)}))
+    return 0

@@ -1,0 +1,215 @@
+"""The gain-search objective: a campaign on common random numbers, limits as smooth penalties.
+
+Every candidate flies the same cases: the same ``seed`` and ``n`` give the same dispersions,
+faults and sensor noise whatever the gains (:func:`marsbrake.sim.campaign.seeds.case_generators`
+depends on the seed and the case id only), so two candidates differ by their gains alone.
+
+Per case, each limit's *excess* is normalised by the limit (0 when it holds): the vertical and
+horizontal contact speeds, the tilt at contact, the fuel fraction, the withdrawal where judged,
+and the maximum tilt in flight after separation against :data:`MAX_TILT_DEG` (the DVDM prefers
+25 deg). A flight without a touchdown to judge (non-finite, timeout, fuel exhausted, tipped over,
+no descent, an exception) has a ``flight`` excess of 1. The objective is
+
+    J = mean fuel [kg] + PENALTY_KG * mean over cases of sum over limits of huber(excess)
+
+with ``huber(e) = e^2 / (2 delta)`` below ``delta`` and ``e - delta / 2`` above: zero within
+every limit, a slope everywhere outside, never NaN. Candidates are :class:`GainSet` objects
+given to the campaign back ends, never files (docs/tuning.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from collections.abc import Sequence
+from contextlib import ExitStack
+from dataclasses import dataclass
+
+import numpy as np
+
+from marsbrake.gnc.gains import GainSet
+from marsbrake.sim.campaign.case import fly_case
+from marsbrake.sim.campaign.config import CampaignConfig
+from marsbrake.sim.campaign.executors import (
+    DaskBackend,
+    LocalBackend,
+    run_chunks,
+    single_thread_env,
+)
+from marsbrake.sim.campaign.run import capped_workers
+from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits
+
+from .search_space import SearchSpace
+
+MAX_TILT_DEG = 25.0
+"""[deg] the largest tilt in flight the DVDM prefers (beam geometry)."""
+PENALTY_KG = 1.0e4
+"""[kg] weight of one unit of normalised excess (a case 10 % over one limit, in 200 cases,
+costs 3.75 kg: more than any fuel a broken limit could save)."""
+HUBER_DELTA = 0.05
+"""Normalised excess below which the penalty is quadratic."""
+EXCESSES = ("vertical_speed", "horizontal_speed", "tilt", "fuel", "withdrawal", "max_tilt",
+            "flight")
+_NO_TOUCHDOWN = ("non-finite", "timeout", "fuel-exhausted", "tipped-over", "no-descent",
+                 "exception")
+
+
+def case_excess(o: CaseOutcome, limits: TouchdownLimits,
+                max_tilt_deg: float = MAX_TILT_DEG) -> np.ndarray:
+    """Normalised excess of one case over each limit of :data:`EXCESSES` (0 where it holds)."""
+    if o.cause_category in _NO_TOUCHDOWN or not all(
+            math.isfinite(v) for v in (o.vertical_speed_m_s, o.horizontal_speed_m_s,
+                                       o.tilt_deg, o.fuel_fraction)):
+        return np.array([0.0] * 6 + [1.0])
+    e = [abs(o.vertical_speed_m_s) / limits.vertical_speed_max_m_s - 1.0,
+         abs(o.horizontal_speed_m_s) / limits.horizontal_speed_max_m_s - 1.0,
+         abs(o.tilt_deg) / limits.tilt_max_deg - 1.0,
+         o.fuel_fraction / limits.fuel_fraction_max - 1.0,
+         (1.0 - o.withdrawal_m / limits.withdrawal_min_m) if o.withdrawal_judged else 0.0,
+         (o.max_tilt_deg / max_tilt_deg - 1.0) if math.isfinite(o.max_tilt_deg) else 1.0,
+         0.0]
+    return np.maximum(np.nan_to_num(np.array(e), nan=1.0), 0.0)
+
+
+def huber(e: np.ndarray, delta: float = HUBER_DELTA) -> np.ndarray:
+    """Smooth penalty of a non-negative excess: quadratic below ``delta``, linear above."""
+    e = np.asarray(e, dtype=float)
+    return np.where(e < delta, e * e / (2.0 * delta), e - 0.5 * delta)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What one candidate scored on the common cases."""
+
+    objective: float
+    """[kg] mean fuel plus the penalty."""
+    fuel_mean_kg: float
+    fuel_p99_kg: float
+    penalty_kg: float
+    n_cases: int
+    n_success: int
+    worst_excess: dict[str, float]
+    """Largest normalised excess of each limit over the cases (0: held in every case)."""
+    gains: dict[str, float] = dataclasses.field(default_factory=dict)
+    """[SI] the searched gains of the candidate, by dotted name (history columns)."""
+
+    def columns(self) -> dict[str, float]:
+        """History columns: the gains, objective, fuel, success, worst excess of each limit."""
+        return {**{f"gain.{k}": v for k, v in self.gains.items()},
+                "objective": self.objective, "fuel_mean_kg": self.fuel_mean_kg,
+                "fuel_p99_kg": self.fuel_p99_kg, "penalty_kg": self.penalty_kg,
+                "n_success": float(self.n_success), "n_cases": float(self.n_cases),
+                **{f"excess_{k}": v for k, v in self.worst_excess.items()}}
+
+
+def evaluate_outcomes(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits,
+                      fuel_fallback_kg: float) -> Evaluation:
+    """Score the outcomes of one candidate (see the module docstring); always finite.
+
+    ``fuel_fallback_kg`` stands for the fuel of a case without a finite fuel figure (the fuel
+    budget: such a case also carries the ``flight`` excess).
+    """
+    excess = np.array([case_excess(o, limits) for o in outcomes]).reshape(-1, len(EXCESSES))
+    fuel = np.array([o.fuel_kg if math.isfinite(o.fuel_kg) else fuel_fallback_kg
+                     for o in outcomes])
+    penalty = PENALTY_KG * float(np.mean(huber(excess).sum(axis=1))) if len(outcomes) else 0.0
+    fuel_mean = float(np.mean(fuel)) if fuel.size else fuel_fallback_kg
+    return Evaluation(objective=fuel_mean + penalty, fuel_mean_kg=fuel_mean,
+                      fuel_p99_kg=float(np.percentile(fuel, 99)) if fuel.size else fuel_mean,
+                      penalty_kg=penalty, n_cases=len(outcomes),
+                      n_success=int(sum(o.success for o in outcomes)),
+                      worst_excess={k: float(v) for k, v in zip(
+                          EXCESSES, excess.max(axis=0) if len(outcomes) else [0.0] * 7)})
+
+
+def _population_case(gain_sets: tuple[GainSet, ...], n_cases: int, config: CampaignConfig,
+                     case_id: int) -> CaseOutcome:
+    """Case function of a whole population: case ``k n + j`` is case ``j`` of candidate ``k``."""
+    k, j = divmod(case_id, n_cases)
+    own = dataclasses.replace(config, gains=gain_sets[k], n=n_cases)
+    return dataclasses.replace(fly_case(own, j), case_id=case_id)
+
+
+class CampaignObjective:
+    """Score unit-cube points (or gain sets) on common random numbers, a population at a time.
+
+    Use as a context manager: the back end (a local process pool, or a Dask client with
+    ``scheduler``) is opened once and serves every population.
+
+    Parameters
+    ----------
+    space
+        The search space (its base set holds every gain that is not searched).
+    base
+        A campaign config giving ``n``, ``seed``, ``faults``, the vehicle, sensors, dispersions
+        and limits (its gains are replaced by each candidate's).
+    workers, scheduler
+        Local worker processes, or the address of a Dask scheduler.
+    """
+
+    def __init__(self, space: SearchSpace, base: CampaignConfig, workers: int | None = None,
+                 scheduler: str | None = None):
+        self.space, self.base = space, base
+        self.workers, self.scheduler = workers, scheduler
+        self.fuel_fallback_kg = base.vehicle.mass.wet_mass_kg * base.limits.fuel_fraction_max
+        self.landings = 0
+        self.busy_s = 0.0
+        self._stack: ExitStack | None = None
+        self._backend: LocalBackend | DaskBackend | None = None
+
+    def __enter__(self) -> CampaignObjective:
+        self._stack = ExitStack()
+        self._stack.enter_context(single_thread_env())
+        if self.scheduler is not None:
+            self._backend = DaskBackend(self.scheduler)
+        else:
+            self._backend = LocalBackend(capped_workers(self.workers, 10**9))
+        self._stack.callback(self._backend.close)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._stack is not None:
+            self._stack.close()
+        self._stack = self._backend = None
+
+    @property
+    def landings_per_s(self) -> float:
+        """Landings flown per second of evaluation wall time."""
+        return self.landings / self.busy_s if self.busy_s > 0 else math.nan
+
+    def config_of(self, gains: GainSet) -> CampaignConfig:
+        """Return the campaign one candidate flies (its hash identifies the cases)."""
+        return dataclasses.replace(self.base, gains=gains)
+
+    def evaluate_gains(self, gain_sets: Sequence[GainSet]) -> list[Evaluation]:
+        """Fly every candidate on the common cases, the population at once; score each."""
+        if self._backend is None:
+            raise RuntimeError("CampaignObjective must be used as a context manager")
+        if not gain_sets:
+            return []
+        n = self.base.n
+        master = dataclasses.replace(self.base, n=n * len(gain_sets))
+        fn = functools.partial(_population_case, tuple(gain_sets), n)
+        got: dict[int, CaseOutcome] = {}
+
+        def on_done(outcomes: list[CaseOutcome]) -> None:
+            for o in outcomes:
+                got.setdefault(o.case_id, o)
+
+        t0 = time.perf_counter()
+        run_chunks(self._backend, fn, master, range(master.n), on_done)
+        self.busy_s += time.perf_counter() - t0
+        self.landings += master.n
+        out = []
+        for k in range(len(gain_sets)):
+            rows = [dataclasses.replace(got[k * n + j], case_id=j) for j in range(n)]
+            ev = evaluate_outcomes(rows, self.base.limits, self.fuel_fallback_kg)
+            values = dict(zip(self.space.names, map(float, self.space.values(gain_sets[k]))))
+            out.append(dataclasses.replace(ev, gains=values))
+        return out
+
+    def __call__(self, units: Sequence[np.ndarray]) -> list[Evaluation]:
+        """Score unit-cube points of :attr:`space`."""
+        return self.evaluate_gains([self.space.from_unit(u) for u in units])
