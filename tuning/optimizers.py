@@ -30,7 +30,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from marsbrake.tomlio import ConfigError
+from marsbrake.tomlio import ConfigError, atomic_write_text
 
 OPTIMIZERS = ("cma", "de")
 POLISH_FRACTION = 0.2
@@ -150,8 +150,9 @@ class History:
             for name in expected:
                 if name not in self.header:
                     raise ConfigError(f"history.{name}", "missing key")
+        kept = lines[:2]
         for i, row in enumerate(reader):
-            if None in row or any(v is None for v in row.values()):
+            if None in row or any(v is None or v == "" for v in row.values()):
                 break  # a last row cut short by an interruption: evaluated again
             values = {}
             for k, text in row.items():
@@ -164,6 +165,10 @@ class History:
             if int(values.get("index", -1)) != i:
                 raise ConfigError("history.index", f"row {i}: rows out of order")
             self.rows.append(values)
+            kept.append(lines[2 + i])
+        if len(kept) != len(lines) or not lines[-1]:
+            # drop what an interruption cut short, so that new rows follow whole ones
+            atomic_write_text(self.path, "\n".join(kept) + "\n")
 
     def _columns(self, score_columns: Sequence[str]) -> list[str]:
         return (["index", "phase"] + [f"u{i}" for i in range(self.dim)] + list(score_columns))
@@ -296,10 +301,15 @@ def _de(ledger: _Ledger, x0: np.ndarray, s: SearchSettings, budget: int) -> None
         # the same objective as ``one``, the population evaluated as one batch on the back end
         return ledger.batch([np.asarray(x) for x in xs], "de")
 
-    differential_evolution(one, [(0.0, 1.0)] * dim, maxiter=maxiter, popsize=mult,
-                           rng=np.random.default_rng(s.seed), workers=population_map,
-                           updating="deferred", polish=False, init="latinhypercube",
-                           x0=np.clip(x0, 0.0, 1.0), tol=0.0, atol=0.0)
+    try:
+        differential_evolution(one, [(0.0, 1.0)] * dim, maxiter=maxiter, popsize=mult,
+                               rng=np.random.default_rng(s.seed), workers=population_map,
+                               updating="deferred", polish=False, init="latinhypercube",
+                               x0=np.clip(x0, 0.0, 1.0), tol=0.0, atol=0.0)
+    except RuntimeError as exc:  # SciPy wraps what the map raised; report the cause itself
+        if isinstance(exc.__cause__, ConfigError | ValueError):
+            raise exc.__cause__ from None
+        raise
 
 
 def _polish(ledger: _Ledger, seed: int, step: float = 0.05, step_min: float = 1e-3) -> None:

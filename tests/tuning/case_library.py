@@ -13,8 +13,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from marsbrake.tuning.problem import DescentProblem, DescentVehicle, Scenario, load_problem
 from scipy.optimize import brentq
+
+from marsbrake.tuning.problem import DescentProblem, DescentVehicle, Scenario, load_problem
 
 # ------------------------------------------------------------------------- 1-D closed form
 

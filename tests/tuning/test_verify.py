@@ -1,0 +1,159 @@
+"""verify, export and tune on real campaigns: committed gain sets verify, files round-trip,
+bad input exits 2 before any flight, an interrupted tune writes no gain file and resumes."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from marsbrake import tomlio
+from marsbrake.gnc.gains import gains_dir, load_gains
+from marsbrake.studies.cli import main
+from marsbrake.tuning.export import export, snap
+from marsbrake.tuning.search_space import search_space
+
+EXPECTED = {
+    # Clopper-Pearson, k = n: (1 - 0.9) ** (1 / n); 200/200 gives 0.98855, 852/852 0.9973
+    "quick_n": 200, "quick_confidence": 0.98, "cp_200": 0.1 ** (1 / 200),
+    "exit_ok": 0, "exit_bad_input": 2, "exit_interrupted": 4,
+}
+GAIN_FILES = sorted(gains_dir().glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.name)
+def test_every_committed_gain_set_verifies_quick(path, tmp_path):
+    out = tmp_path / "v.json"
+    code = main(["verify", str(path), "--n", str(EXPECTED["quick_n"]), "--confidence",
+                 str(EXPECTED["quick_confidence"]), "--json", str(out), "--no-progress"])
+    data = json.loads(out.read_text())
+    assert code == EXPECTED["exit_ok"], data["problems"]
+    clean = data["campaigns"][0]
+    assert clean["n_success"] == clean["n_cases"] == EXPECTED["quick_n"]
+    assert clean["lower_bound_90"] == pytest.approx(EXPECTED["cp_200"], rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.name)
+def test_every_committed_gain_set_verifies_full(path):
+    assert main(["verify", str(path), "--n", "2000", "--no-progress"]) == EXPECTED["exit_ok"]
+
+
+def test_export_round_trips_through_load(tmp_path):
+    paper = load_gains()
+    space = search_space(paper, "all")
+    rng = np.random.default_rng(5)
+    odd = space.from_unit(rng.random(space.size), name="odd")  # radians that print badly
+    path = tmp_path / "odd.toml"
+    written = export(odd, path, "header line\nsecond line")
+    loaded = load_gains(path)
+    assert loaded == written and tomlio.canonical(loaded) == tomlio.canonical(written)
+    assert np.allclose(space.values(written), space.values(odd), rtol=1e-14)
+    assert snap(loaded) == loaded
+    text = path.read_text()
+    export(loaded, tmp_path / "again.toml", "header line\nsecond line")
+    assert (tmp_path / "again.toml").read_text() == text
+    assert text.startswith("# header line\n# second line\n")
+
+
+def _bad_files(tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    text = (gains_dir() / "paper.toml").read_text()
+    cases = {
+        "unknown": (text.replace("[lte]\n", "[lte]\nbogus_s = 1.0\n"), "lte.bogus_s"),
+        "missing": (text.replace("t_max_s = 12.0", ""), "vertical.t_max_s"),
+        "nan": (text.replace("h_k_m = 10.0", "h_k_m = nan"), "vertical.h_k_m"),
+        "range": (text.replace("s_vr_deg_per_m_s = 12.0", "s_vr_deg_per_m_s = 1e5", 1),
+                  "segment9.s_vr_deg_per_m_s"),
+    }
+    out = {}
+    for name, (body, key) in cases.items():
+        p = tmp_path / f"{name}.toml"
+        p.write_text(body)
+        out[name] = (p, key)
+    return out
+
+
+def test_bad_gain_files_exit_2_naming_the_key_before_any_flight(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for name, (path, key) in _bad_files(tmp_path).items():
+        for argv in (["verify", str(path), "--json", "v.json"],
+                     ["tune", "--gains", str(path), "--out", "g/x.toml"]):
+            t0 = time.perf_counter()
+            assert main(argv) == EXPECTED["exit_bad_input"], (name, argv)
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and key in err[0] and "Traceback" not in err[0], (name, err)
+            assert time.perf_counter() - t0 < 5.0  # nothing flew
+        assert not (tmp_path / "v.json").exists() and not (tmp_path / "g").exists()
+        assert not (tmp_path / "runs").exists()
+
+
+def _tune(tmp: Path, *extra: str) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "marsbrake.studies.cli", "tune", *extra, "--no-progress"]
+    return subprocess.Popen(argv, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--cases", "6",
+        "--workers", "2"]
+
+
+def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
+    hist = tmp_path / "runs" / "tune" / "t-history.csv"
+    proc = _tune(tmp_path, *TINY, "--verify-n", "4", "--verify-fault-n", "0", "--out", "g/t.toml")
+    t_end = time.time() + 120
+    while time.time() < t_end and proc.poll() is None:
+        if hist.exists() and len(hist.read_text().splitlines()) >= 2 + 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == EXPECTED["exit_interrupted"], err
+    assert len(err.strip().splitlines()) == 1 and "--resume" in err
+    assert not (tmp_path / "g").exists() or not any((tmp_path / "g").iterdir())
+    rows_before = hist.read_text().splitlines()
+    assert 2 + 3 <= len(rows_before) < 2 + 12
+    # a recorded candidate outside its bounds is bad input, named, before any flight
+    bad = tmp_path / "bad.csv"
+    head, cols = rows_before[0], rows_before[1].split(",")
+    row = rows_before[2].split(",")
+    row[cols.index("gain.vertical.t_max_s")] = "99.0"
+    bad.write_text("\n".join([head, rows_before[1], ",".join(row)]) + "\n")
+    assert main(["tune", "--resume", str(bad), "--out", str(tmp_path / "g" / "b.toml")]) == 2
+    # resumed: the recorded rows are replayed, not flown again, and the search completes
+    proc = _tune(tmp_path, "--resume", str(hist), "--verify-n", "4", "--verify-fault-n", "0",
+                 "--out", "g/t.toml", "--workers", "2")
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode in (0, 1), err
+    n_rec = len(rows_before) - 2
+    assert f"({n_rec} from the history)" in out, out
+    rows_after = hist.read_text().splitlines()
+    assert len(rows_after) == 2 + 12 and rows_after[:2 + n_rec] == rows_before
+    assert (tmp_path / "runs" / "tune" / "t-best.toml").exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+@pytest.mark.slow
+def test_resumed_tune_gives_the_uninterrupted_result(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    args = [*TINY, "--verify-n", "4", "--verify-fault-n", "0", "--out", "g/t.toml"]
+    assert _tune(a, *args).wait(timeout=600) in (0, 1)
+    hist = a / "runs" / "tune" / "t-history.csv"
+    cut = b / "h.csv"
+    lines = hist.read_text().splitlines()
+    cut.write_text("\n".join(lines[:2 + 5]) + "\n")
+    assert _tune(b, "--resume", str(cut), "--verify-n", "4", "--verify-fault-n", "0",
+                 "--out", "g/t.toml").wait(timeout=600) in (0, 1)
+    assert cut.read_text() == hist.read_text()
+    def body(p):
+        return [x for x in p.read_text().splitlines() if not x.startswith("#")]
+
+    assert body(b / "runs" / "tune" / "t-best.toml") == body(a / "runs" / "tune" / "t-best.toml")
+
