@@ -8,12 +8,18 @@
 * :mod:`tuning.ipopt_3dof`, :mod:`tuning.ipopt_6dof` - IPOPT references on the models of
   :mod:`dynamics`;
 * :mod:`tuning.resimulate` - open-loop replay through the numeric models;
+* :mod:`tuning.search_space`, :mod:`tuning.objective`, :mod:`tuning.optimizers`,
+  :mod:`tuning.export` - the gain search (bounds from the GainSet fields, a campaign objective on
+  common random numbers, CMA-ES / differential evolution / polish, verification and export);
 * :mod:`tuning.plotting` - figures.
 """
 
 from .convex import ConvexLanding, ConvexSolution, solve_convex
+from .export import Verification, export, verify
 from .ipopt_3dof import Ipopt3Dof, ReferenceSolution, analytic_guess, convex_guess, solve_3dof
 from .ipopt_6dof import Ipopt6Dof, solve_6dof
+from .objective import CampaignObjective, Evaluation
+from .optimizers import SearchResult, SearchSettings, run_search
 from .problem import (
     V_CPC_DEFAULT_M_S,
     DescentProblem,
@@ -24,9 +30,12 @@ from .problem import (
 )
 from .reference import NoSolution, optimal
 from .resimulate import ResimulationReport, resimulate
+from .search_space import SearchSpace, search_space
 from .tfsearch import ConvexBracket, search_tf
 
 __all__ = [
+    "CampaignObjective", "Evaluation", "SearchResult", "SearchSettings", "SearchSpace",
+    "Verification", "export", "run_search", "search_space", "verify",
     "V_CPC_DEFAULT_M_S", "ConvexBracket", "ConvexLanding", "ConvexSolution", "DescentProblem",
     "DescentVehicle", "Ipopt3Dof", "Ipopt6Dof", "NoSolution", "ReferenceSolution",
     "ResimulationReport", "Scenario", "analytic_guess", "convex_guess", "load_problem",
