@@ -173,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     problems = []
     clean = tuned_v.classes[0].result.statistics
     if clean.n_success < clean.n_cases:
-        problems += tuned_v.classes[0].problems()
+        problems.append(f"clean: {clean.n_cases - clean.n_success} of {clean.n_cases} cases "
+                        "failed (" + ", ".join(f"{k} {v}" for k, v in
+                                               tuned_v.classes[0].failing_limits.items()) + ")")
     for t, b in zip(tuned_v.classes[1:], base_v.classes[1:]):
         if t.result.statistics.n_success < b.result.statistics.n_success:
             problems.append(f"{t.name}: {t.result.statistics.n_success} cases within the "
