@@ -162,7 +162,9 @@ def export_header(gains: GainSet, search: dict[str, Any], verification: Verifica
     lines = [f'marsbrake gain set "{gains.name}", found by a gain search and verified on fresh '
              "campaigns (docs/tuning.md).",
              "search:", *json.dumps(_json_safe(search), sort_keys=True, indent=1).splitlines()]
-    for label, ver in (("verified", verification), ("paper set, same cases", baseline)):
+    for label, ver in (("verified", verification),
+                       (f"base set {baseline.gains.name if baseline else ''}, same cases",
+                        baseline)):
         if ver is None:
             continue
         for c in ver.classes:

@@ -4,8 +4,9 @@ Every candidate flies the same cases: the same ``seed`` and ``n`` give the same 
 faults and sensor noise whatever the gains (:func:`marsbrake.sim.campaign.seeds.case_generators`
 depends on the seed and the case id only), so two candidates differ by their gains alone.
 
-Per case, each limit's *excess* is normalised by the limit (0 when it holds): the vertical and
-horizontal contact speeds, the tilt at contact, the fuel fraction, the withdrawal where judged,
+Per case, each limit's *excess* is normalised by the limit tightened by :data:`MARGIN` (0 when
+it holds): the vertical and horizontal contact speeds, the tilt at contact, the fuel fraction,
+the withdrawal where judged,
 and the maximum tilt in flight after separation against :data:`MAX_TILT_DEG` (the DVDM prefers
 25 deg). A flight without a touchdown to judge (non-finite, timeout, fuel exhausted, tipped over,
 no descent, an exception) has a ``flight`` excess of 1. The objective is
@@ -48,6 +49,9 @@ MAX_TILT_DEG = 25.0
 PENALTY_KG = 1.0e4
 """[kg] weight of one unit of normalised excess (a case 10 % over one limit, in 200 cases,
 costs 3.75 kg: more than any fuel a broken limit could save)."""
+MARGIN = 0.1
+"""Share by which the search tightens each touchdown limit: a search on a few hundred cases
+that aims at the limits themselves breaks them on fresh cases (measured: 12 of 400, docs)."""
 HUBER_DELTA = 0.05
 """Normalised excess below which the penalty is quadratic."""
 EXCESSES = ("vertical_speed", "horizontal_speed", "tilt", "fuel", "withdrawal", "max_tilt",
@@ -56,18 +60,24 @@ _NO_TOUCHDOWN = ("non-finite", "timeout", "fuel-exhausted", "tipped-over", "no-d
                  "exception")
 
 
-def case_excess(o: CaseOutcome, limits: TouchdownLimits,
-                max_tilt_deg: float = MAX_TILT_DEG) -> np.ndarray:
-    """Normalised excess of one case over each limit of :data:`EXCESSES` (0 where it holds)."""
+def case_excess(o: CaseOutcome, limits: TouchdownLimits, max_tilt_deg: float = MAX_TILT_DEG,
+                margin: float = MARGIN) -> np.ndarray:
+    """Normalised excess of one case over each limit of :data:`EXCESSES` (0 where it holds).
+
+    The touchdown limits are tightened by ``margin`` (a maximum times ``1 - margin``, the
+    withdrawal minimum times ``1 + margin``), so that the search aims inside them.
+    """
     if o.cause_category in _NO_TOUCHDOWN or not all(
             math.isfinite(v) for v in (o.vertical_speed_m_s, o.horizontal_speed_m_s,
                                        o.tilt_deg, o.fuel_fraction)):
         return np.array([0.0] * 6 + [1.0])
-    e = [abs(o.vertical_speed_m_s) / limits.vertical_speed_max_m_s - 1.0,
-         abs(o.horizontal_speed_m_s) / limits.horizontal_speed_max_m_s - 1.0,
-         abs(o.tilt_deg) / limits.tilt_max_deg - 1.0,
-         o.fuel_fraction / limits.fuel_fraction_max - 1.0,
-         (1.0 - o.withdrawal_m / limits.withdrawal_min_m) if o.withdrawal_judged else 0.0,
+    k = 1.0 - margin
+    e = [abs(o.vertical_speed_m_s) / (k * limits.vertical_speed_max_m_s) - 1.0,
+         abs(o.horizontal_speed_m_s) / (k * limits.horizontal_speed_max_m_s) - 1.0,
+         abs(o.tilt_deg) / (k * limits.tilt_max_deg) - 1.0,
+         o.fuel_fraction / (k * limits.fuel_fraction_max) - 1.0,
+         (1.0 - o.withdrawal_m / ((1.0 + margin) * limits.withdrawal_min_m))
+         if o.withdrawal_judged else 0.0,
          (o.max_tilt_deg / max_tilt_deg - 1.0) if math.isfinite(o.max_tilt_deg) else 1.0,
          0.0]
     return np.maximum(np.nan_to_num(np.array(e), nan=1.0), 0.0)

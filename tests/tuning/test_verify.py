@@ -129,13 +129,20 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
     proc = _tune(tmp_path, "--resume", str(hist), "--verify-n", "4", "--verify-fault-n", "0",
                  "--out", "g/t.toml", "--workers", "2")
     out, err = proc.communicate(timeout=300)
-    assert proc.returncode in (0, 1), err
+    assert proc.returncode == EXPECTED["exit_ok"], out + err
     n_rec = len(rows_before) - 2
     assert f"({n_rec} from the history)" in out, out
     rows_after = hist.read_text().splitlines()
     assert len(rows_after) == 2 + 12 and rows_after[:2 + n_rec] == rows_before
-    assert (tmp_path / "runs" / "tune" / "t-best.toml").exists()
     assert not list(tmp_path.rglob("*.tmp"))
+    # exported: the verified set, its evidence in the header, loadable, and it verifies again
+    exported = tmp_path / "g" / "t.toml"
+    text = exported.read_text()
+    assert "verified clean: 4/4 within the limits" in text and '"optimizer": "cma"' in text
+    assert "base set paper, same cases clean: 4/4" in text and '"cma":' in text
+    assert load_gains(exported) == load_gains(tmp_path / "runs" / "tune" / "t-best.toml")
+    assert main(["verify", str(exported), "--n", "4", "--seed", "3", "--confidence", "0.5",
+                 "--no-progress"]) == EXPECTED["exit_ok"]
 
 
 @pytest.mark.slow
