@@ -3,7 +3,8 @@
 DESIGN.md, "One gain set, one loop": tuning writes exactly the TOML files this loads, nothing else
 carries gains. SI inside; the files give angles in degrees (``*_deg*`` keys, converted by
 :mod:`tomlio`). ``results/gains/paper.toml`` holds the defaults derived from the paper, with the
-source of each value.
+source of each value. The tunable fields carry their tuning bounds, scale and group as field
+metadata (:func:`tunable`; the search space of ``marsbrake tune``, docs/tuning.md).
 
 Sign conventions (all gains positive): the vertical-speed deviation is the *descent-speed excess*
 ``dV = -Vr_nav - V_pr`` [m/s], so that descending too fast opens the TCD (more thrust); the TCC

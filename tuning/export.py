@@ -161,7 +161,13 @@ def export_header(gains: GainSet, search: dict[str, Any], verification: Verifica
     """Return the header of an exported gain file: the search and the verified statistics."""
     lines = [f'marsbrake gain set "{gains.name}", found by a gain search and verified on fresh '
              "campaigns (docs/tuning.md).",
-             "search:", *json.dumps(_json_safe(search), sort_keys=True, indent=1).splitlines()]
+             "search:", *json.dumps(_json_safe({k: v for k, v in search.items()
+                                                 if k != "bounds"}),
+                                    sort_keys=True, indent=1).splitlines()]
+    if search.get("bounds"):
+        lines.append("tuning bounds (SI: name lo hi scale, base value):")
+        lines += [f"  {b['name']} {b['lo']!r} {b['hi']!r} {'log' if b['log'] else 'linear'}, "
+                  f"base {b['base']!r}" for b in search["bounds"]]
     for label, ver in (("verified", verification),
                        (f"base set {baseline.gains.name if baseline else ''}, same cases",
                         baseline)):

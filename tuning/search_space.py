@@ -163,7 +163,7 @@ class SearchSpace:
 
     def bounds_table(self) -> list[dict[str, typing.Any]]:
         """Rows ``{"name", "lo", "hi", "log", "base"}`` (SI) of the chosen dimensions."""
-        return [{"name": d.name, "lo": d.lo, "hi": d.hi, "log": d.log, "base": v}
+        return [{"name": d.name, "lo": d.lo, "hi": d.hi, "log": d.log, "base": float(v)}
                 for d, v in zip(self.dims, self.values(self.base))]
 
 
