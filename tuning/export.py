@@ -76,7 +76,7 @@ class ClassVerdict:
             out.append(f"{self.name}: {s.n_cases - s.n_success} of {s.n_cases} cases failed ("
                        + ", ".join(f"{k} {v}" for k, v in self.failing_limits.items()) + ")")
         if self.lower_bound < self.confidence:
-            out.append(f"{self.name}: 90 % lower bound {self.lower_bound:.4f} < required "
+            out.append(f"{self.name}: 90 % lower bound {self.lower_bound:.5f} < required "
                        f"{self.confidence:g}" + (f" ({s.n_cases} cases cannot show more)"
                                                  if s.n_success == s.n_cases else ""))
         return out
