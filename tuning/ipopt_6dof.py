@@ -32,7 +32,6 @@ import time
 
 import casadi as ca
 import numpy as np
-
 from marsbrake.dynamics import (
     Q_LB_UPRIGHT,
     layout,
@@ -41,6 +40,7 @@ from marsbrake.dynamics import (
     tilted_attitude,
 )
 from marsbrake.dynamics.frames import quat_multiply
+
 from marsbrake.tomlio import ConfigError
 
 from .ipopt_3dof import IPOPT_OPTIONS, ReferenceSolution, failed_reference, solve_3dof

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from marsbrake import tomlio
 from marsbrake.dynamics import G0_M_S2, VehicleParams, load_vehicle
 from marsbrake.gnc.gains import load_gains
+
+from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError, nonnegative, positive, unit_interval
 
 V_CPC_DEFAULT_M_S = load_gains().vertical.v_cpc_m_s

@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.optimize import brentq
-
 from marsbrake.tuning.problem import DescentProblem, DescentVehicle, Scenario, load_problem
+from scipy.optimize import brentq
 
 # ------------------------------------------------------------------------- 1-D closed form
 

@@ -1,5 +1,4 @@
 import pytest
-
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.problem import load_problem
