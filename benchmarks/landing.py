@@ -1,4 +1,6 @@
-"""Wall time of one closed-loop 6-DoF landing, recorded as ``marsbrake simulate`` flies it (<= 0.25 s).
+"""Wall time of one closed-loop 6-DoF landing, recorded as ``marsbrake simulate`` flies it.
+
+Goal: <= 0.25 s.
 
 Run: .venv/bin/python benchmarks/landing.py   (median of several landings)
 """

@@ -154,6 +154,7 @@ def case_table() -> None:
     """Print the Markdown table of the case library (``tests/tuning/case_library.py``)."""
     sys.path.insert(0, str(ROOT / "tests" / "tuning"))
     from case_library import case_library
+
     from marsbrake.tuning.convex import solve_convex
     from marsbrake.tuning.ipopt_3dof import solve_3dof
 

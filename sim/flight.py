@@ -240,10 +240,11 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
     gains, vehicle, sensors, nav_config
         Defaults: the paper gains, the reference lander, the default sensors and navigation.
     p
-        (24,) plant dispersion parameters (default nominal, with the scenario's CoM offset).
+        (NP,) plant dispersion parameters (default nominal, with the scenario's CoM offset); the
+        parachute's drag and wind and the ground are set from the scenario.
     faults
-        Injected faults (:class:`sim.campaign.faults.FaultDraw`; an LTE stuck closed or a weak chamber
-        must also be in ``p``, see :func:`sim.campaign.case.plant_parameters`).
+        Injected faults (:class:`sim.campaign.faults.FaultDraw`; an LTE stuck closed or a weak
+        chamber must also be in ``p``, see :func:`sim.campaign.case.plant_parameters`).
     rng
         Random generator of the sensor noise (default: seeded 0, reproducible); its draws are
         made up front (:class:`sim.noise.SensorNoise`).

@@ -14,8 +14,9 @@ import pkgutil
 import sys
 from pathlib import Path
 
-import marsbrake.gnc
 import numba
+
+import marsbrake.gnc
 
 FLIGHT_MODULES = ("marsbrake.dynamics.plant", "marsbrake.dynamics.plant_loads",
                   "marsbrake.dynamics.sensors", "marsbrake.sim.flight_kernel")

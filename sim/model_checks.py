@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from marsbrake.dynamics import Plant, VehicleParams, initial_state, layout
 from marsbrake.gnc.lte_table import TABLE1
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from marsbrake.dynamics.sensors import SensorParams
 
 from .scenario import Scenario

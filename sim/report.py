@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from marsbrake.dynamics import layout
 from marsbrake.dynamics.frames import dcm_from_quat
 from marsbrake.dynamics.terrain import Terrain
@@ -117,8 +118,11 @@ def _tilt_deg(x: np.ndarray) -> float:
 
 
 def tip_over_angle_deg(feet_B_m: np.ndarray) -> float:
-    """[deg] static tip-over angle: the tilt from the ground normal at which the centre of mass
-    passes over the nearest edge of the support polygon (consecutive feet, body axes)."""
+    """[deg] static tip-over angle of the feet ``feet_B_m`` (4, 3), body axes.
+
+    The tilt from the ground normal at which the centre of mass passes over the nearest edge of
+    the support polygon (consecutive feet).
+    """
     feet = np.asarray(feet_B_m, dtype=float)
     angles = []
     for a, b in zip(feet, np.roll(feet, -1, axis=0)):

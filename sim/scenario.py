@@ -136,8 +136,10 @@ class Scenario:
 
     def with_state(self, height_m: float | None = None, descent_speed_m_s: float | None = None,
                    drift_m_s: float | None = None, **changes) -> Scenario:
-        """Return a copy with the start height, descent speed or drift (along the present
-        drift direction, +X_l when there is none) replaced, and any other field in ``changes``.
+        """Return a copy with the start height, descent speed or drift replaced.
+
+        The drift keeps its direction (+X_l when there is none); ``changes`` replace any other
+        field.
         """
         r, v = list(self.r0_m), list(self.v0_m_s)
         if height_m is not None:

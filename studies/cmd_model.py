@@ -6,6 +6,7 @@ import argparse
 import math
 
 import numpy as np
+
 from marsbrake.dynamics import load_vehicle
 from marsbrake.sim.model_checks import run_checks
 from marsbrake.studies import checks

@@ -25,6 +25,7 @@ from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.run import (
     CampaignResult,
     capped_workers,
+    case_function,
     find_complete_run,
     load_config,
     new_run_dir,
@@ -32,7 +33,6 @@ from marsbrake.sim.campaign.run import (
 )
 from marsbrake.studies import checks
 from marsbrake.studies.errors import Interrupted, UsageError
-
 from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
@@ -78,17 +78,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--chunk-size", type=int, metavar="C", dest="chunk_size",
                         help="cases per task (default 16; does not change the results)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def case_function(model: str):
-    """Return the case function of a case model (imported only when a campaign runs)."""
-    if model == "selftest":
-        from marsbrake.sim.campaign.selftest import selftest_case
-
-        return selftest_case
-    from marsbrake.sim.campaign.case import fly_case
-
-    return fly_case
 
 
 def build_config(args: argparse.Namespace) -> CampaignConfig:

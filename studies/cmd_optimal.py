@@ -6,12 +6,11 @@ import argparse
 import json
 import math
 
+from marsbrake import tomlio
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.ipopt_6dof import solve_6dof
 from marsbrake.tuning.problem import DescentProblem, load_problem
-
-from marsbrake import tomlio
 
 EXIT_NO_SOLUTION = 3
 

@@ -13,7 +13,6 @@ from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
 from marsbrake.studies import checks
 from marsbrake.studies.errors import UsageError
-
 from marsbrake.tomlio import atomic_write_text
 
 

@@ -26,14 +26,14 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from marsbrake import tomlio
 from marsbrake.dynamics import REFERENCE_LANDER, VehicleParams
 from marsbrake.gnc.gains import PAPER_GAINS, GainSet, gains_dir
 from marsbrake.sim.campaign.dispersions import DEFAULT_DISPERSIONS
 from marsbrake.sim.campaign.faults import FAULTS
 from marsbrake.sim.scenario import SCENARIO_DIR, Scenario
 from marsbrake.studies.cli import main
-
-from marsbrake import tomlio
 
 EXPECTED = {
     "exit_codes": {2, 3},           # bad input, or no solution (issue 10, "What to build")

@@ -24,6 +24,7 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
+
 from marsbrake.dynamics import point_mass_3dof, rk4_step_function
 
 from .convex import ConvexSolution

@@ -32,6 +32,7 @@ import time
 
 import casadi as ca
 import numpy as np
+
 from marsbrake.dynamics import (
     Q_LB_UPRIGHT,
     layout,
@@ -40,7 +41,6 @@ from marsbrake.dynamics import (
     tilted_attitude,
 )
 from marsbrake.dynamics.frames import quat_multiply
-
 from marsbrake.tomlio import ConfigError
 
 from .ipopt_3dof import IPOPT_OPTIONS, ReferenceSolution, failed_reference, solve_3dof

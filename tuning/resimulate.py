@@ -15,8 +15,9 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-from marsbrake.dynamics import Plant, layout, point_mass_3dof
 from scipy.integrate import solve_ivp
+
+from marsbrake.dynamics import Plant, layout, point_mass_3dof
 
 from .ipopt_3dof import ReferenceSolution
 from .ipopt_6dof import full_input

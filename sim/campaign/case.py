@@ -27,17 +27,17 @@ import hashlib
 import math
 
 import numpy as np
+
 from marsbrake import tomlio
 from marsbrake.dynamics import Plant, VehicleParams, layout
 from marsbrake.dynamics.sensors import SensorParams
-from marsbrake.dynamics.terrain import Terrain
 from marsbrake.gnc.gains import GainSet
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.guidance import engine_start_height
 
 from ..flight import Landing, fly
-from ..outcome import CaseOutcome, make_outcome
 from ..navigation_error import navigation_error_at_contact
+from ..outcome import CaseOutcome, make_outcome
 from ..report import NonFiniteStateError
 from ..scenario import Scenario
 from .config import CampaignConfig

@@ -18,11 +18,10 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+from marsbrake import tomlio
 from marsbrake.dynamics import VehicleParams, load_vehicle
 from marsbrake.dynamics.sensors import SensorParams, load_sensors
 from marsbrake.gnc.gains import GainSet, load_gains
-
-from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError
 
 from ..outcome import TouchdownLimits

@@ -92,7 +92,17 @@ def _recorded(config: CampaignConfig, run_dir: Path | None,
     return rec.outcomes, float(summary.get("wall_time_s", 0.0)), rec.n_dropped
 
 
-def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | None = None,
+def case_function(model: str) -> CaseFunction:
+    """Return the case function of a case model (``closed-loop`` or ``selftest``)."""
+    if model == "selftest":
+        from .selftest import selftest_case
+        return selftest_case
+    from .case import fly_case
+    return fly_case
+
+
+def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
+                 workers: int | None = None,
                  scheduler: str | None = None, run_dir: str | os.PathLike | None = None,
                  resume: bool = False, progress: bool = True,
                  cluster_timeout_s: float = CLUSTER_TIMEOUT_S) -> CampaignResult:
@@ -105,7 +115,8 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction, workers: int | N
     case_fn
         Picklable ``case_fn(config, case_id) -> CaseOutcome`` (a module-level function or a
         ``functools.partial`` of one); it derives its randomness from
-        :func:`.seeds.case_generators` ``(config.seed, case_id)``.
+        :func:`.seeds.case_generators` ``(config.seed, case_id)``. Default: the case function
+        of ``config.case_model`` (:func:`case_function`).
     workers
         Local worker processes (default: the usable cores); capped at the cases to run and the
         usable cores; ignored with ``scheduler``.

@@ -16,6 +16,8 @@ import stat
 from pathlib import Path
 
 import pytest
+
+from marsbrake import tomlio
 from marsbrake.dynamics import REFERENCE_LANDER, load_vehicle
 from marsbrake.gnc.gains import PAPER_GAINS, gains_dir, load_gains
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
@@ -25,8 +27,6 @@ from marsbrake.sim.campaign.selftest import selftest_case
 from marsbrake.sim.campaign.statistics import outcome_sha256
 from marsbrake.sim.outcome import TouchdownLimits, judge, make_outcome
 from marsbrake.studies.cli import main
-
-from marsbrake import tomlio
 
 EXPECTED = {
     # issue 10's table: the input and the key (or option) its one line must name

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from campaign_case_functions import dying_case, raising_case
+
 from marsbrake.sim.campaign import (
     CampaignConfig,
     case_generators,

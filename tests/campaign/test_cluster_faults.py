@@ -31,6 +31,7 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from campaign_case_functions import slow_case  # noqa: E402
+
 from marsbrake.sim.campaign import CampaignConfig, run_campaign  # noqa: E402
 from marsbrake.sim.campaign.executors import ClusterLost  # noqa: E402
 from marsbrake.sim.campaign.selftest import selftest_case  # noqa: E402

@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pytest
+
 from marsbrake.sim.campaign.dispersions import (
     DEFAULT_DISPERSIONS,
     QUANTITIES,
@@ -13,7 +14,6 @@ from marsbrake.sim.campaign.dispersions import (
 )
 from marsbrake.sim.campaign.faults import FAULT_NAMES, FaultDraw, draw_faults, parse_faults
 from marsbrake.studies.cli import main
-
 from marsbrake.tomlio import ConfigError
 
 EXPECTED = {

@@ -5,6 +5,9 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
+from scipy.optimize import brentq
+
 from marsbrake.sim.campaign.statistics import (
     clopper_pearson_lower,
     failures_by_cause,
@@ -14,8 +17,6 @@ from marsbrake.sim.campaign.statistics import (
     worst_cases,
 )
 from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
-from scipy import stats
-from scipy.optimize import brentq
 
 EXPECTED = {
     # issue 5: 852 cases without a failure give 0.9973 at 90 % (one-sided); = 0.1 ** (1 / 852)

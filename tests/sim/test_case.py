@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from marsbrake.dynamics import layout
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign import CampaignConfig, run_campaign

@@ -1,6 +1,5 @@
 """Fig. 10 of the paper: the deflection manoeuvre, analytically and in the loop."""
 
-import dataclasses
 import math
 
 import numpy as np

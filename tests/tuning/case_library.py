@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from scipy.optimize import brentq
+
 from marsbrake.tuning.problem import (
     DescentProblem,
     DescentVehicle,
@@ -20,7 +22,6 @@ from marsbrake.tuning.problem import (
     load_problem,
     make_problem,
 )
-from scipy.optimize import brentq
 
 # ------------------------------------------------------------------------- 1-D closed form
 

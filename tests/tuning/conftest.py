@@ -1,4 +1,5 @@
 import pytest
+
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.problem import load_problem

@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 from case_library import MEDITCH, bang_bang_1d, case_library, meditch_closed_form, thrust_arc
+from scipy.integrate import solve_ivp
+
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import Ipopt3Dof, analytic_guess, solve_3dof
-from scipy.integrate import solve_ivp
 
 EXPECTED = {
     # issue 11: "every case converges in well under 100 iterations at 100 and 200 nodes"

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+
 from marsbrake.studies.cli import main
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.problem import load_problem
@@ -146,9 +147,8 @@ def test_negative_thrust_min_exit_2(tmp_path, capsys):
 
 
 def test_package_entry_point():
-    from marsbrake.tuning.reference import NoSolution, transcription
-
     import marsbrake as mb
+    from marsbrake.tuning.reference import NoSolution, transcription
 
     ref = mb.optimal("paper-worst", nodes=50)
     assert ref.ok and ref.extra["bound"]["lower_fuel_kg"] <= ref.fuel_kg

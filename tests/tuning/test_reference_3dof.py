@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.problem import DescentVehicle, Scenario, make_problem

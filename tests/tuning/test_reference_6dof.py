@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from marsbrake.dynamics import tilt_rad
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.ipopt_6dof import solve_6dof
