@@ -151,6 +151,7 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
     n_todo = config.n - len(done)
     todo = (cid for cid in range(config.n) if cid not in done)  # streamed, never a list
     n_resumed, failures, store = len(done), 0, None
+    case_fn = case_fn or case_function(config.case_model)
     if scheduler is None:
         pickle.dumps(case_fn)  # fail here, clearly, rather than in every worker
     t0 = time.perf_counter()
