@@ -1,8 +1,8 @@
 """Benchmark of the fuel-optimal solvers, new beside a baseline revision, in one run.
 
 The baseline's ``tuning/`` is extracted from git (``git archive``, default ``e90ac6c``: before
-issue 11) into a temporary package and imported beside the current one; both solve the same
-problems here (same TOML files). Rows:
+the smooth cones, the physical scaling and the bracket) into a temporary package and imported
+beside the current one; both solve the same problems here (same TOML files). Rows:
 
 * 3-DoF IPOPT cold (build + solve, analytic guess) and solve only (convex guess), 100 nodes;
 * a re-solve from a new initial state: the current code solves through the built transcription
@@ -48,7 +48,7 @@ CASE_FILES = {
                      'wet_mass_kg = 1.0\ndry_mass_kg = 0.05\nisp_s = 0.23953\n'
                      'gravity_m_s2 = 1.0\n[thrust]\nthrust_min_N = 0.0001\n'
                      'thrust_max_N = 1.227\n'),
-    # the same with T_min = 1 % (closed form 0.604686, issue 11's 0.60469)
+    # the same with T_min = 1 % (closed form 0.604686, the quoted 0.60469)
     "meditch-1pc": ('r0_m = [0.0, 0.0, 1.0]\nv0_m_s = [0.0, 0.0, -0.783]\nmax_tilt_deg = 90.0\n'
                     'touchdown_vertical_speed_m_s = 0.0\n',
                     'wet_mass_kg = 1.0\ndry_mass_kg = 0.05\nisp_s = 0.23953\n'

@@ -1,6 +1,6 @@
 """GainSet: every tunable number of the onboard software, in one frozen dataclass.
 
-DESIGN.md, "One gain set, one loop": tuning writes exactly the TOML files this loads, nothing else
+docs/design.md, "One gain set": tuning writes exactly the TOML files this loads, nothing else
 carries gains. SI inside; the files give angles in degrees (``*_deg*`` keys, converted by
 :mod:`tomlio`). ``results/gains/paper.toml`` holds the defaults derived from the paper, with the
 source of each value. The tunable fields carry their tuning bounds, scale and group as field

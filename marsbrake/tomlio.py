@@ -1,8 +1,8 @@
 """One TOML loader for every config of the workbench (vehicle, scenario, gains, dispersions).
 
 It is the only leaf package that both the plant (``dynamics``) and the flight software (``gnc``)
-import: DESIGN.md asks for one loader that rejects unknown keys, and the import direction forbids
-either of those two packages from importing the other.
+import: docs/design.md asks for one loader that rejects unknown keys, and the import direction
+forbids either of those two packages from importing the other.
 
 Rules
 -----

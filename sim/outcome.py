@@ -1,6 +1,6 @@
 """The outcome of one landing case, the touchdown limits, and the judgement against them.
 
-The limits are defined once, in :class:`TouchdownLimits` (DESIGN.md, paper sec. 3). A case's
+The limits are defined once, in :class:`TouchdownLimits` (docs/design.md, paper sec. 3). A case's
 cause of failure is either a flight cause the simulator reports (:data:`FLIGHT_CAUSES`: the
 vehicle did not land properly) or, for a vehicle that landed, the first broken limit in the
 order of :data:`LIMIT_CAUSES`. Failed cases are kept and counted, never dropped.
@@ -31,7 +31,7 @@ TOUCHDOWN_QUANTITIES = (
 
 @dataclass(frozen=True)
 class TouchdownLimits:
-    """The landing-gear and mission limits at touchdown (DESIGN.md table, paper sec. 3).
+    """The landing-gear and mission limits at touchdown (docs/design.md table, paper sec. 3).
 
     The withdrawal is judged where the paper requires the manoeuvre: when the drift at loop
     closure is below Vn_min, so that the horizontal-speed program flies it (above Vn_min the

@@ -1,4 +1,4 @@
-"""Issue 10: a property-based corpus of bad inputs, every one answered by exit 2 and one line.
+"""a property-based corpus of bad inputs, every one answered by exit 2 and one line.
 
 ``hypothesis`` mutates the four file kinds a user hands the command line -- vehicle, scenario,
 gains, dispersions -- starting from the shipped, valid files: a required key dropped, an
@@ -36,7 +36,7 @@ from marsbrake.sim.scenario import SCENARIO_DIR, Scenario
 from marsbrake.studies.cli import main
 
 EXPECTED = {
-    "exit_codes": {2, 3},           # bad input, or no solution (issue 10, "What to build")
+    "exit_codes": {2, 3},           # bad input, or no solution 
     "min_inputs": 200,              # generated inputs in the default run
     "magnitude_bound": tomlio.MAGNITUDE_MAX,
 }

@@ -1,4 +1,4 @@
-"""Issue 10: every bad input gets one clear line and exit 2, and nothing runs or is written.
+"""every bad input gets one clear line and exit 2, and nothing runs or is written.
 
 One test per row of the issue's table (and its small things), driven in-process through
 ``marsbrake.studies.cli.main``; the current directory is a fresh temporary one, so that a
@@ -29,13 +29,13 @@ from marsbrake.sim.outcome import TouchdownLimits, judge, make_outcome
 from marsbrake.studies.cli import main
 
 EXPECTED = {
-    # issue 10's table: the input and the key (or option) its one line must name
+    # the table: the input and the key (or option) its one line must name
     "exit_bad_input": 2,
     # the issue's upward "landings": -44.6 and -64.6 m/s, judged by magnitude they are hard,
     # and a flight that moves up at "contact" never descended
     "upward_speeds_m_s": (-44.6, -64.6),
     "upward_cause": "no-descent",
-    # DESIGN.md touchdown limit: 3 m/s; 2.2 m/s down is within it (paper-worst, README table)
+    # docs/design.md touchdown limit: 3 m/s; 2.2 m/s down is within it (paper-worst, README table)
     "soft_m_s": 2.2,
     # umask 022 -> files 0644 (POSIX open(2): mode & ~umask)
     "mode_under_umask_022": 0o644,

@@ -32,7 +32,7 @@ REPO = HERE.parents[1]
 EXPECTED = {
     # numpy: SeedSequence(s).spawn(n)[i] has spawn_key (i,), so both give the same stream
     "spawn_equivalence": True,
-    # issue 5: equal digests for --workers 1, --workers 2 and a Dask LocalCluster
+    # equal digests for --workers 1, --workers 2 and a Dask LocalCluster
     "n_cases": 48,
 }
 CONFIG = CampaignConfig(n=EXPECTED["n_cases"], seed=2024, faults=("all",), chunk_size=5,

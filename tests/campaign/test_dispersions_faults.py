@@ -17,7 +17,7 @@ from marsbrake.studies.cli import main
 from marsbrake.tomlio import ConfigError
 
 EXPECTED = {
-    # issue 5 / paper: separation envelope and dispersions of the default file
+    # paper: separation envelope and dispersions of the default file
     "vertical_speed_m_s": (30.0, 65.0),
     "horizontal_speed_m_s": (0.0, 25.0),
     "body_rate_max_rad_s": math.radians(7.0),

@@ -19,7 +19,7 @@ from marsbrake.sim.campaign.statistics import (
 from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits, judge, make_outcome
 
 EXPECTED = {
-    # issue 5: 852 cases without a failure give 0.9973 at 90 % (one-sided); = 0.1 ** (1 / 852)
+    # 852 cases without a failure give 0.9973 at 90 % (one-sided); = 0.1 ** (1 / 852)
     "cp_852_852": 0.9973,
     # k = n - 1 = 99 of 100: root of P(X >= 99 | p) = 100 p^99 - 99 p^100 = 0.1 (bisection, by
     # hand: scipy.optimize.brentq to 1e-15), independent of the beta quantile

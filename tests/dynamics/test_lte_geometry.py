@@ -8,7 +8,7 @@ from marsbrake.gnc.lte_table import TABLE1
 
 EXPECTED = {
     "table1_nonzero_rows": 26,  # paper, Table 1: 27 rows, one of them all zero
-    "torque_per_engine_Nm": 50.0,  # 50 N at 1.0 m (issue 2)
+    "torque_per_engine_Nm": 50.0,  # 50 N at 1.0 m
 }
 
 

@@ -9,7 +9,7 @@ from marsbrake import tomlio
 from marsbrake.dynamics import REFERENCE_LANDER, VehicleParams, load_vehicle
 from marsbrake.studies.cli import main
 
-# issue 2, "The reference lander"
+# the reference lander
 EXPECTED = {
     "wet_mass_kg": 1500.0,
     "propellant_mass_kg": 150.0,

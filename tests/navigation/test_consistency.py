@@ -40,7 +40,7 @@ EXPECTED = {
     # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
     # sensor figure) to cover the attitude error they cannot see: far below the band (0.57)
     "scalar_nees_below": 1.5,
-    # issue 9, "Done when": navigation velocity error at contact <= 0.2 m/s; measured, seed 2026:
+    # acceptance: navigation velocity error at contact <= 0.2 m/s; measured, seed 2026:
     # ESKF p95 0.071 m/s, max 0.106; scalar p95 0.31
     "velocity_error_at_contact_m_s": 0.2,
 }

@@ -40,7 +40,7 @@ EXPECTED = {
     "strapdown_r_m": 2e-3,
     "strapdown_min_rotation_deg": 90.0,
     # 40 s open-loop descent from 800 m at 40 m/s, default noisy sensors and DVDM, initial nav
-    # errors ~1 m / 0.1 m/s (brief of issue 3): with DVDM use, after 2 s of convergence,
+    # errors ~1 m / 0.1 m/s : with DVDM use, after 2 s of convergence,
     # |h err| < 1 m and |v err| < 0.2 m/s (measured, seeds 1-6, flat and 10 deg slope:
     # <= 0.69 m, <= 0.16 m/s; re-measured with the compiled navigation, the same figures as the
     # retired classes: the 0.134 m/s quoted before was stale, seed 4 gives 0.159 m/s)

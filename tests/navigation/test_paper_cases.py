@@ -1,6 +1,6 @@
 """The paper's 2 deg attitude-error cases with the ESKF: the error is estimated, the landings hold.
 
-Issue 9, "Done when": with the paper gains, ``paper-worst`` and ``paper-withdrawal`` land within
+The acceptance figures: with the paper gains, ``paper-worst`` and ``paper-withdrawal`` land within
 every limit, with a maximum tilt after loop closure <= 25 deg and a navigation velocity error at
 contact <= 0.2 m/s. The scalar filters, beside, show what the issue measured: a 2 deg error that
 stays (a fixed rotation of the whole solution), 0.4-0.6 m/s of velocity error at contact, and the
@@ -23,15 +23,15 @@ from marsbrake.sim.scenario import load_scenario
 ESKF = NavigationConfig.default()
 SCALAR = dataclasses.replace(ESKF, filter="scalar")
 EXPECTED = {
-    # issue 9, "Done when"
+    # acceptance figures
     "velocity_error_at_contact_m_s": 0.2,
     "max_tilt_deg": 25.0,
     # measured (seed 0 of the default noise; docs/navigation.md, seeds 0-2): ESKF attitude error
     # at contact 0.08-0.15 deg of the initial 2 deg; the scalar filters keep 2.02-2.03 deg
     "eskf_attitude_error_at_contact_deg": 0.3,
     "scalar_attitude_error_at_contact_deg": (1.9, 2.1),
-    "scalar_velocity_error_at_contact_m_s": 0.4,  # issue 9: 0.44 m/s in paper-worst
-    # paper-withdrawal, navigated horizontal velocity before separation, true (1, 0): issue 9
+    "scalar_velocity_error_at_contact_m_s": 0.4,  # 0.44 m/s in paper-worst
+    # paper-withdrawal, navigated horizontal velocity before separation, true (1, 0)
     # measured (0.33, 0.67) with the scalar filters (now (0.43-0.52, 0.58-0.60) with the swinging
     # canopy); ESKF (0.94-0.98, -0.02-0.07), seeds 0-2
     "withdrawal_true_drift_m_s": (1.0, 0.0),

@@ -12,7 +12,7 @@ from marsbrake.sim.flight import fly
 from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import load_scenario
 
-# Paper, sec. 3.3 (Figs. 13-17) and the touchdown limits of sec. 3 / DESIGN.md.
+# Paper, sec. 3.3 (Figs. 13-17) and the touchdown limits of sec. 3 / docs/design.md.
 PAPER = {
     "horizontal_speed_at_contact_m_s": 1.65,   # Fig. 13-16 case: "V_n = 1.65 m/s"
     "tilt_while_braking_deg": 10.0,            # "angles of deviation ... of the order of 10 deg"
@@ -95,7 +95,7 @@ def test_paper_withdrawal_withdraws_80_m(withdrawal):
 
 
 def test_no_landing_possible_is_reported_not_raised():
-    """65 m/s at 100 m (issue 3): the run completes and reports the crash."""
+    """65 m/s at 100 m: the run completes and reports the crash."""
     sc = load_scenario("nominal").with_state(height_m=100.0, descent_speed_m_s=65.0,
                                              start_mode=8)
     r = fly(sc).report

@@ -171,7 +171,8 @@ def case_library() -> list[Case]:
              "down, 1498.1 kg): IPOPT 48.862 and the convex bracket 48.859-48.867 kg (two "
              "solvers); 49.12 kg from the 597 m of the scalar navigation"),
         Case("acikmese2007", load_problem("acikmese2007"), 398.10, 0.1,
-             "issue 11: 398.10 kg; Açıkmeşe & Ploen 2007: feasible within 400 kg", 77.6),
+             "398.10 kg (IPOPT and the convex bracket); Açıkmeşe & Ploen 2007: feasible "
+             "within 400 kg", 77.6),
         Case("paper-withdrawal-650m", paper_at_650_m(1.0, 80.0), 50.74, 0.02,
              "IPOPT and the convex bracket (two solvers), withdrawal >= 80 m"),
         Case("meditch-tmin0", meditch(0.0, max_tilt_deg=180.0), cf0["fuel_kg"],
@@ -179,7 +180,7 @@ def case_library() -> list[Case]:
              "closed form (free fall, full thrust): m_f = 0.39535, the published 0.3953",
              cf0["tf_s"]),
         Case("meditch-tmin1pc", meditch(0.01), cf1["fuel_kg"], 5e-4 * cf1["fuel_kg"],
-             "closed form (1 % thrust, full thrust): fuel 0.60469, issue 11's figure",
+             "closed form (1 % thrust, full thrust): fuel 0.60469, the quoted figure",
              cf1["tf_s"]),
         Case("meditch-physical", meditch(0.01, 1000.0, 1.62, 1000.0), cfp["fuel_kg"],
              5e-4 * cfp["fuel_kg"], "closed form, 1000 m, g 1.62: 604.69 kg, tf 34.71 s",

@@ -15,16 +15,16 @@ from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import Ipopt3Dof, analytic_guess, solve_3dof
 
 EXPECTED = {
-    # issue 11: "every case converges in well under 100 iterations at 100 and 200 nodes"
+    # "every case converges in well under 100 iterations at 100 and 200 nodes"
     "max_iterations": 100,
     # Meditch (1964) normalised landing, published final mass m_f = 0.3953 with T in [0, T_max]:
     # the closed form (free fall, then full thrust) gives m_f = 0.395354 (the published figure to
     # its four digits, truncated)
     "meditch_mf": (0.3953, 1e-4),
-    # issue 11's 0.60469 is the fuel with T_min = 1 % of T_max: the closed form with a 1 %-thrust
+    # the 0.60469 is the fuel with T_min = 1 % of T_max: the closed form with a 1 %-thrust
     # arc before the full-thrust arc gives 0.604686 (0.007 % above the T_min = 0 fuel 0.604646)
     "meditch_1pc_fuel": (0.60469, 5e-6),
-    # issue 11: the same landing in physical units, 604.7 kg, tf 34.7 s
+    # the same landing in physical units, 604.7 kg, tf 34.7 s
     "physical_fuel_kg": (604.7, 0.05), "physical_tf_s": (34.7, 0.05),
     # independent check of the closed form: solve_ivp of its two arcs lands at h = 0, v = 0
     "closed_form_landing_m": 1e-6,

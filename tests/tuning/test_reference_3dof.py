@@ -12,9 +12,9 @@ from marsbrake.tuning.problem import DescentVehicle, Scenario, make_problem
 from marsbrake.tuning.resimulate import resimulate
 
 EXPECTED = {
-    # issue 4: IPOPT 3-DoF and the convex bound agree within 0.5 % of fuel
+    # IPOPT 3-DoF and the convex bound agree within 0.5 % of fuel
     "agreement_fuel_rel": 0.005,
-    # issue 4: re-simulated touchdown within 1 m and 0.2 m/s of the optimiser's
+    # re-simulated touchdown within 1 m and 0.2 m/s of the optimiser's
     "resim_position_m": 1.0,
     "resim_velocity_m_s": 0.2,
     # Acikmese & Ploen 2007 / Blackmore et al. 2010: 400 kg of propellant available; our convex
@@ -23,7 +23,7 @@ EXPECTED = {
     "acikmese_fuel_kg": (398.1, 0.5),
     "acikmese_tf_s": (77.6, 1.0),
     "acikmese_propellant_kg": 400.0,
-    # paper DESIGN.md: fuel <= 7 % of the separation mass; the optimum must be well below it
+    # docs/design.md: fuel <= 7 % of the separation mass; the optimum must be well below it
     "paper_fuel_fraction_max": 0.07,
     # Tsiolkovsky: fuel = m0 (1 - exp(-dv / ve)) for the integrated dv = int |T|/m dt
     "tsiolkovsky_rel": 1e-3,

@@ -12,9 +12,9 @@ from marsbrake.tuning.problem import load_problem
 from marsbrake.tuning.resimulate import drive_command, resimulate
 
 EXPECTED = {
-    # issue 4: the 6-DoF problem has every 3-DoF constraint and more: fuel >= 3-DoF optimum
+    # the 6-DoF problem has every 3-DoF constraint and more: fuel >= 3-DoF optimum
     "fuel_6dof_ge_3dof": True,
-    # issue 11: within 2 % of the 3-DoF fuel on paper-worst (measured: +0.34 %, 51.43 kg against
+    # within 2 % of the 3-DoF fuel on paper-worst (measured: +0.34 %, 51.43 kg against
     # 51.26 kg at 40 nodes)
     "fuel_6dof_over_3dof_max": 0.02,
     # the named constraint: the TCD drive's rate limit, 60 deg/s x 100 N/deg = 6 kN/s of thrust
@@ -22,7 +22,7 @@ EXPECTED = {
     "tcd_thrust_rate_N_s": 6000.0,
     # the drives at their true rate limit (the old transcription held them to ~6 deg/s)
     "drive_rate_max_deg_s": 60.0,
-    # issue 4: replay through Plant.step matches touchdown within 1 m, 0.2 m/s (measured 6 mm)
+    # replay through Plant.step matches touchdown within 1 m, 0.2 m/s (measured 6 mm)
     "resim_position_m": 1.0,
     "resim_velocity_m_s": 0.2,
     "touchdown_tilt_deg": 7.0,   # paper sec. 3 touchdown limit

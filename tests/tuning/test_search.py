@@ -17,7 +17,7 @@ from marsbrake.tuning.optimizers import History, SearchSettings, run_search
 from marsbrake.tuning.search_space import search_space, select, tunable_dimensions
 
 EXPECTED = {
-    # issue 12, "What to build" 1: the groups and what they hold
+    # the groups and what they hold
     "vertical": 6 + 2 * 3,          # A_pr, h_k, t_max, V_cpc, dV0, T; S_vr, S_int x ip 9..11
     "horizontal": 3,                # kvn, its integral, F_max
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
