@@ -1,9 +1,9 @@
 """Quaternions and frames, written once for floats, numpy arrays and CasADi symbols alike.
 
-Conventions (docs/design.md): ``q_LB = (q0, q1, q2, q3)``, scalar first, Hamilton product,
-rotates body vectors into the landing frame, ``v_L = q_LB * v_B * conj(q_LB)``. The landing
-frame L has Z_l up from the surface; body X_b is the longitudinal (thrust) axis. Upright, X_b = Z_l and, as the paper
-chooses the LCS, X_l and Y_l are the directions of Y_b and Z_b.
+Conventions (docs/design.md): ``q_LB = (q0, q1, q2, q3)``, scalar first, Hamilton product, rotates
+body vectors into the landing frame, ``v_L = q_LB * v_B * conj(q_LB)``. The landing frame L has Z_l
+up from the surface; body X_b is the longitudinal (thrust) axis. Upright, X_b = Z_l and, as the
+paper chooses the LCS, X_l and Y_l are the directions of Y_b and Z_b.
 """
 
 from __future__ import annotations
