@@ -25,7 +25,7 @@ from marsbrake.sim.campaign.case import fly_case
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES
 from marsbrake.sim.campaign.run import CampaignResult, run_campaign
-from marsbrake.sim.campaign.statistics import clopper_pearson_lower
+from marsbrake.sim.campaign.statistics import clopper_pearson_lower, json_safe
 
 CONFIDENCE_DEFAULT = 0.9973
 """Required 90 % lower bound of the success rate (852/852 clean cases reach it)."""
@@ -112,7 +112,7 @@ class Verification:
 
     def to_json(self) -> dict[str, Any]:
         """JSON-ready report of every campaign (NaN as null)."""
-        return _json_safe({"gains": self.gains.name, "holds": self.holds,
+        return json_safe({"gains": self.gains.name, "holds": self.holds,
                            "problems": self.problems(),
                            "campaigns": [c.summary() for c in self.classes]})
 
@@ -161,7 +161,7 @@ def export_header(gains: GainSet, search: dict[str, Any], verification: Verifica
     """Return the header of an exported gain file: the search and the verified statistics."""
     lines = [f'marsbrake gain set "{gains.name}", found by a gain search and verified on fresh '
              "campaigns (docs/tuning.md).",
-             "search:", *json.dumps(_json_safe({k: v for k, v in search.items()
+             "search:", *json.dumps(json_safe({k: v for k, v in search.items()
                                                  if k != "bounds"}),
                                     sort_keys=True, indent=1).splitlines()]
     if search.get("bounds"):
@@ -195,13 +195,3 @@ def export(gains: GainSet, path: str | Path, header: str) -> GainSet:
 
 def _f(x: float | None) -> str:
     return "nan" if x is None or not math.isfinite(x) else f"{x:.4g}"
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return value

@@ -12,6 +12,7 @@ import math
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -116,7 +117,7 @@ class CampaignStatistics:
 
     def to_dict(self) -> dict:
         """Return a JSON-ready dict (NaN as null)."""
-        return _json_safe(dict(self.__dict__))
+        return json_safe(dict(self.__dict__))
 
 
 def summarize(outcomes: Sequence[CaseOutcome], worst_k: int = 3) -> CampaignStatistics:
@@ -131,11 +132,12 @@ def summarize(outcomes: Sequence[CaseOutcome], worst_k: int = 3) -> CampaignStat
     )
 
 
-def _json_safe(value):
+def json_safe(value: Any) -> Any:
+    """Return ``value`` with every non-finite float (nested in dicts, lists) as None (JSON null)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
