@@ -122,11 +122,14 @@ def timings(pkg, name: str, repeats: int, current: bool) -> dict:
 
     out["resolve"] = median_time(resolve, repeats)
     r3 = ip3.solve_3dof(pr, 40)
-    nlp6 = ip6.Ipopt6Dof(pr, 40)
+    out["3dof40"] = r3
+    try:
+        nlp6 = ip6.Ipopt6Dof(pr, 40)
+    except RuntimeError:  # a baseline written for a model with fewer inputs (no riser)
+        return out
     w0 = nlp6.guess_from_3dof(r3)
     t6, r6 = median_time(lambda: nlp6.solve(w0), max(1, repeats // 3))
     out["6dof"] = (t6, r6)
-    out["3dof40"] = r3
     return out
 
 
@@ -219,8 +222,10 @@ def main() -> None:
         for label, key, fmt in rows:
             cells = []
             for c in cols:
-                v = res[c][key]
-                if fmt is None:
+                v = res[c].get(key)
+                if v is None:
+                    cells.append("n/a (older model)")
+                elif fmt is None:
                     r3 = res[c]["3dof40"]
                     gap = 100 * (v[1].fuel_kg / r3.fuel_kg - 1)
                     cells.append(f"{v[1].fuel_kg:.2f} ({gap:+.2f} %)")

@@ -52,19 +52,33 @@ CONTROL_NAMES_6DOF = ("tcd_rate_rad_s", "tcc1_rate_rad_s", "tcc2_rate_rad_s",
 DRIVES = slice(layout.TCD, layout.TCD + 3)
 
 
-def drives_as_states(vehicle) -> ca.Function:
-    """Build ``f(x[18], v[11], p[24]) -> xdot[18]``: the rigid body with the drive rates as inputs.
+N_LANDER = layout.THRUST + 1
+"""[-] the lander's states (the first of the layout; the canopy's follow them)."""
+
+
+def drives_as_states(vehicle, p_fixed: np.ndarray | None = None) -> ca.Function:
+    """Build ``f(x[18], v[11], p[NP]) -> xdot[18]``: the rigid body with the drive rates as inputs.
 
     ``v = (dDel_tcd, dDel_tcc1, dDel_tcc2, lte1..8)``; the drive-angle derivatives of
     :func:`dynamics.rigid_body_6dof` are replaced by the given rates (the engine on), every other
-    equation is the model's.
+    equation is the model's. With ``p_fixed`` (an (NP,) vector) the model is built on those
+    numbers (the ``p`` input is then ignored): constant folding shrinks the NLP's derivatives.
     """
     f = rigid_body_6dof(vehicle)
-    x, v, p = ca.SX.sym("x", layout.NX), ca.SX.sym("u", 11), ca.SX.sym("p", layout.NP)
+    x, v, p = ca.SX.sym("x", N_LANDER), ca.SX.sym("u", 11), ca.SX.sym("p", layout.NP)
+    # a free flight after separation: no riser (its canopy states do not act on the lander and
+    # are left out), no ground contact (numeric zeros, so the load terms fold away)
+    x_full = ca.vertcat(x, ca.DM.zeros(layout.NX - N_LANDER))
     u = ca.vertcat(x[layout.TCD], x[layout.TCC1], x[layout.TCC2], 1.0, v[3:11],
-                   ca.DM.zeros(layout.NU - 12))  # no riser: a free flight after separation
-    xd = f(x, u, p)[0]
-    out = ca.vertcat(xd[0:layout.TCD], v[0:3], xd[layout.THRUST:])
+                   ca.DM.zeros(layout.NU - 12))
+    if p_fixed is None:
+        p_model = ca.vertcat(p[:layout.GROUND_CONTACT], 0.0, p[layout.GROUND_CONTACT + 1:])
+    else:
+        p_model = np.array(p_fixed, dtype=float)
+        p_model[layout.GROUND_CONTACT] = 0.0
+        p_model = ca.DM(p_model)
+    xd = f(x_full, u, p_model)[0]
+    out = ca.vertcat(xd[0:layout.TCD], v[0:3], xd[layout.THRUST])
     return ca.Function("rigid_body_drive_rates", [x, v, p], [out], ["x", "u", "p"], ["xdot"])
 
 
@@ -100,8 +114,8 @@ class Ipopt6Dof:
                               "file ([mass], [engine], [lte], [mars] tables)")
         self.problem, self.nodes, self.substeps = problem, nodes, substeps
         sc, eng = problem.scenario, vp.engine
-        n, nx, nu = nodes, layout.NX, 11
-        step = rk4_step_function(drives_as_states(vp), substeps)
+        n, nx, nu = nodes, N_LANDER, 11
+        step = rk4_step_function(drives_as_states(vp, layout.NOMINAL_P), substeps)
         lo, hi = tf_bounds(problem)
         sk = characteristic_scales(problem)
         L, V = sk["length_m"], sk["speed_m_s"]
@@ -153,7 +167,7 @@ class Ipopt6Dof:
         x0 = np.zeros(nx)
         x0[layout.R_L], x0[layout.V_L] = sc.r0_m, sc.v0_m_s
         x0[layout.Q_LB], x0[layout.MASS] = Q_LB_UPRIGHT, problem.m0_kg
-        fixed0 = [*range(0, 14), layout.TCC1, layout.TCC2, *range(layout.THRUST + 1, nx)]
+        fixed0 = [*range(0, 14), layout.TCC1, layout.TCC2]
         xl[0, fixed0] = xu[0, fixed0] = x0[fixed0]
         xl[n, 2] = xu[n, 2] = 0.0
         xl[n, 5], xu[n, 5] = vz_min, vz_max
@@ -187,7 +201,7 @@ class Ipopt6Dof:
         states = np.column_stack([np.interp(t_nodes, t_ref, c) for c in ref.states.T])
         tm = (t_ref[:-1] + t_ref[1:]) / 2
         thrust = np.column_stack([np.interp(t_nodes, tm, ref.controls[:, i]) for i in range(3)])
-        X = np.zeros((n + 1, layout.NX))
+        X = np.zeros((n + 1, N_LANDER))
         X[:, 0:6], X[:, layout.MASS] = states[:, 0:6], states[:, 6]
         for k in range(n + 1):
             T = thrust[k]
@@ -213,7 +227,7 @@ class Ipopt6Dof:
 
     def solve(self, w0: np.ndarray, guess: str = "3dof") -> ReferenceSolution:
         """Run IPOPT from the decision vector ``w0``; failure returns IPOPT's status."""
-        n, nx = self.nodes, layout.NX
+        n, nx = self.nodes, N_LANDER
         t0 = time.perf_counter()
         sol = self.solver(x0=w0, **self.bounds)
         wall = time.perf_counter() - t0
@@ -224,7 +238,8 @@ class Ipopt6Dof:
             return failed_reference("6dof", status, status, solve_time, iters, guess)
         w = np.asarray(sol["x"]).ravel()
         tf = float(w[0] * self.ts)
-        X = w[1:1 + nx * (n + 1)].reshape(n + 1, nx) * self.xs
+        X = np.zeros((n + 1, layout.NX))  # the canopy entries stay zero: it has gone
+        X[:, :nx] = w[1:1 + nx * (n + 1)].reshape(n + 1, nx) * self.xs
         U = w[1 + nx * (n + 1):].reshape(n, -1) * self.us
         return ReferenceSolution(
             "optimal", "6dof", float(self.problem.m0_kg - X[-1, layout.MASS]), tf,
