@@ -99,7 +99,7 @@ def _tune(tmp: Path, *extra: str) -> subprocess.Popen:
                             text=True)
 
 
-TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--cases", "6",
+TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--cases", "60",
         "--workers", "2"]
 
 
@@ -111,6 +111,8 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
         if hist.exists() and len(hist.read_text().splitlines()) >= 2 + 3:
             break
         time.sleep(0.05)
+    # 60 cases a candidate (~0.3 s each on 2 workers): the search is still running here
+    assert proc.poll() is None, "the search ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == EXPECTED["exit_interrupted"], err
