@@ -36,6 +36,7 @@ from .plant_loads import (
     _near_ground,
     _riser,
     contact_loads,
+    rotation_LB,
 )
 from .rigid_body import rigid_body_6dof, rk4_step_function
 
@@ -82,16 +83,7 @@ def _rhs(x, u, p, c, xdot, aux):
     if not (riser or legs):  # free flight: the loads are exactly zero
         _rhs_free(x, u, p, c, xdot, aux)
         return
-    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r01 = 2 * (q1 * q2 - q0 * q3)
-    r02 = 2 * (q1 * q3 + q0 * q2)
-    r10 = 2 * (q1 * q2 + q0 * q3)
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r12 = 2 * (q2 * q3 - q0 * q1)
-    r20 = 2 * (q1 * q3 - q0 * q2)
-    r21 = 2 * (q2 * q3 + q0 * q1)
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     rfx = rfy = rfz = rtx = rty = rtz = 0.0
     if riser:
         rfx, rfy, rfz, rtx, rty, rtz, _ = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20,
@@ -155,15 +147,7 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
     wx, wy, wz = x[10], x[11], x[12]
     # R_LB, the same unnormalised formula as frames.dcm_from_quat
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r01 = 2 * (q1 * q2 - q0 * q3)
-    r02 = 2 * (q1 * q3 + q0 * q2)
-    r10 = 2 * (q1 * q2 + q0 * q3)
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r12 = 2 * (q2 * q3 - q0 * q1)
-    r20 = 2 * (q1 * q3 - q0 * q2)
-    r21 = 2 * (q2 * q3 + q0 * q1)
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     ebx = r00 * elx + r10 * ely + r20 * elz
     eby = r01 * elx + r11 * ely + r21 * elz
     ebz = r02 * elx + r12 * ely + r22 * elz

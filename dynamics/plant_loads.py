@@ -19,6 +19,17 @@ _LEG_K, _LEG_C, _MU, _V_EPS, _FOOT_REACH, _FEET = 72, 73, 74, 75, 76, 77
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
+def rotation_LB(x):
+    """R_LB of the (unnormalised) quaternion ``x[6:10]``, row-major, as ``dynamics.frames``."""
+    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
+    return (q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q0 * q3),
+            2 * (q1 * q3 + q0 * q2), 2 * (q1 * q2 + q0 * q3),
+            q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * (q2 * q3 - q0 * q1),
+            2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1),
+            q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _torque_of(ax, ay, az, flx, fly, flz, r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Body-axes torque about the CoM of the force (flx, fly, flz) in L at the body arm a."""
     fbx = r00 * flx + r10 * fly + r20 * flz
@@ -120,16 +131,7 @@ def contact_loads(x, u, p, c, out):
     One case; the same terms as :func:`_rhs` (the closed loop reads them for its touch and
     separation logic).
     """
-    q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
-    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r01 = 2 * (q1 * q2 - q0 * q3)
-    r02 = 2 * (q1 * q3 + q0 * q2)
-    r10 = 2 * (q1 * q2 + q0 * q3)
-    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r12 = 2 * (q2 * q3 - q0 * q1)
-    r20 = 2 * (q1 * q3 - q0 * q2)
-    r21 = 2 * (q2 * q3 + q0 * q1)
-    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     out[:5] = 0.0
     out[0] = _riser(x, u, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)[6]
     if p[30] != 0.0:
