@@ -42,6 +42,7 @@ from .gains_array import (
     C1_W_HIGH,
     C1_W_LOW,
     D_TCC_MAX,
+    H_DRIFT_ATT,
     H_F_MAX,
     H_KVN,
     H_KVN_INT,
@@ -66,24 +67,46 @@ from .quaternion import qmul, tilt_program
 
 # C_3 state: started, withdrawal direction (2), speed program off, integrals of the speed and
 # attitude errors (2 + 2), programmed tilt (2), previous Q_pr stored, previous Q_pr (4); then what
-# the TMI shows of this cycle: Vn_pr (2), Er (3); the mode of the previous cycle
+# the TMI shows of this cycle: Vn_pr (2), Er (3); the mode of the previous cycle; the integral of
+# the navigated horizontal velocity before loop closure (2) and its duration
 K_STARTED, K_DIR, K_OFF, K_INT_VN, K_INT_ER, K_TILT, K_HAS_PREV, K_Q_PREV = 0, 1, 3, 4, 6, 8, 10, 11
-K_VN_PR, K_ER, K_IP_PREV = 15, 17, 20
-K_SIZE = 21
+K_VN_PR, K_ER, K_IP_PREV, K_DRIFT, K_DRIFT_T = 15, 17, 20, 21, 23
+K_SIZE = 24
 
 
 @flight_function
-def c3_start(k, g, vx_m_s, vy_m_s):
+def c3_observe_drift(k, vx_m_s, vy_m_s, dt_s):
+    """Add one cycle of navigated horizontal velocity to the drift average (before closure).
+
+    Under the parachute the lander swings: its velocity at any one cycle carries the swing, the
+    mean over the descent is the drift the casing and parachute share.
+    """
+    k[K_DRIFT] += vx_m_s * dt_s
+    k[K_DRIFT + 1] += vy_m_s * dt_s
+    k[K_DRIFT_T] += dt_s
+
+
+@flight_function
+def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s):
     """Loop closure: fix the withdrawal direction and whether the speed program is on.
 
-    Withdraw along the drift (the parachute and casing drift with the lander); with no drift to
-    speak of, along X_l.
+    Withdraw along the drift (the parachute and casing drift with the lander), averaged over the
+    DVDM-corrected cycles before closure (:func:`c3_observe_drift`; the velocity at closure when
+    there were none). An attitude error ``d`` rotates the navigated velocity: its horizontal part
+    is wrong by up to ``|Vr| d``, so a smaller drift has no direction to trust and the
+    withdrawal goes along X_l. The speed program is off when the speed at closure exceeds Vn_min
+    (the paper's law).
     """
-    speed = math.sqrt(vx_m_s * vx_m_s + vy_m_s * vy_m_s)
-    if speed > 0.5:
-        k[K_DIR], k[K_DIR + 1] = vx_m_s / speed, vy_m_s / speed
+    if k[K_DRIFT_T] > 0.0:
+        ax, ay = k[K_DRIFT] / k[K_DRIFT_T], k[K_DRIFT + 1] / k[K_DRIFT_T]
+    else:
+        ax, ay = vx_m_s, vy_m_s
+    drift = math.sqrt(ax * ax + ay * ay)
+    if drift > abs(vr_m_s) * g[H_DRIFT_ATT]:
+        k[K_DIR], k[K_DIR + 1] = ax / drift, ay / drift
     else:
         k[K_DIR], k[K_DIR + 1] = 1.0, 0.0
+    speed = math.sqrt(vx_m_s * vx_m_s + vy_m_s * vy_m_s)
     k[K_OFF] = 1.0 if speed > g[H_VN_MIN] else 0.0
     k[K_STARTED] = 1.0
 

@@ -84,6 +84,7 @@ H_KVN_INT = index("horizontal.kvn_int_rad_per_m")
 H_VN_PR = index("horizontal.vn_pr_m_s")
 H_VN_MIN = index("horizontal.vn_min_m_s")
 H_VN_LEAD = index("horizontal.vn_zero_lead_s")
+H_DRIFT_ATT = index("horizontal.drift_attitude_error_rad")
 H_F_MAX = index("horizontal.f_max_rad")
 H_W_MAX = index("horizontal.tilt_rate_max_rad_s")
 # C_2 and C_1

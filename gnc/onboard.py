@@ -14,7 +14,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .control import K_ER, K_SIZE, K_STARTED, K_TILT, K_VN_PR, c1_cycle, c3_cycle, c3_start
+from .control import (
+    K_ER,
+    K_SIZE,
+    K_STARTED,
+    K_TILT,
+    K_VN_PR,
+    c1_cycle,
+    c3_cycle,
+    c3_observe_drift,
+    c3_start,
+)
 from .gains import GainSet
 from .gains_array import pack_gains
 from .guidance import (
@@ -156,12 +166,14 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
         cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0
     elif ip >= 9:
         if ks[K_STARTED] == 0.0:
-            c3_start(ks, g, vx, vy)
+            c3_start(ks, g, vx, vy, vr)
         t9 = us[U_MODE_T + 9]
         dt_it = intense_braking_forecast(g, h, vr)
         c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)
         cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0, 0.0
     else:
+        if ip >= 5 and ns[N_FIXES] > 0:  # the drift, for the withdrawal direction
+            c3_observe_drift(ks, vx, vy, dt)
         if ip >= 4:  # C_1 from the "Damping" flag
             c1_cycle(timers, g, ns[N_W], dt, cmd)
         else:
