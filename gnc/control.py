@@ -42,7 +42,6 @@ from .gains_array import (
     C1_W_HIGH,
     C1_W_LOW,
     D_TCC_MAX,
-    H_DRIFT_ATT,
     H_F_MAX,
     H_KVN,
     H_KVN_INT,
@@ -87,22 +86,24 @@ def c3_observe_drift(k, vx_m_s, vy_m_s, dt_s):
 
 
 @flight_function
-def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s):
+def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
     """Loop closure: fix the withdrawal direction and whether the speed program is on.
 
     Withdraw along the drift (the parachute and casing drift with the lander), averaged over the
     DVDM-corrected cycles before closure (:func:`c3_observe_drift`; the velocity at closure when
     there were none). An attitude error ``d`` rotates the navigated velocity: its horizontal part
     is wrong by up to ``|Vr| d``, so a smaller drift has no direction to trust and the
-    withdrawal goes along X_l. The speed program is off when the speed at closure exceeds Vn_min
-    (the paper's law).
+    withdrawal goes along X_l. ``attitude_error_rad`` is that ``d``: the error-state filter's own
+    3-sigma, or the gain ``drift_attitude_error_rad`` for the scalar filters, which do not
+    estimate it. The speed program is off when the speed at closure exceeds Vn_min (the paper's
+    law).
     """
     if k[K_DRIFT_T] > 0.0:
         ax, ay = k[K_DRIFT] / k[K_DRIFT_T], k[K_DRIFT + 1] / k[K_DRIFT_T]
     else:
         ax, ay = vx_m_s, vy_m_s
     drift = math.sqrt(ax * ax + ay * ay)
-    if drift > abs(vr_m_s) * g[H_DRIFT_ATT]:
+    if drift > abs(vr_m_s) * attitude_error_rad:
         k[K_DIR], k[K_DIR + 1] = ax / drift, ay / drift
     else:
         k[K_DIR], k[K_DIR + 1] = 1.0, 0.0

@@ -153,10 +153,10 @@ class HorizontalGains:
     vn_zero_lead_s: float = nonnegative()
     """[s] Vn_pr = 0 this long before the forecast transition to intense braking (paper: 1.5)."""
     drift_attitude_error_rad: float = nonnegative(range=(0.0, 0.5))
-    """[rad] attitude error the withdrawal direction allows for: the drift averaged under the
-    parachute sets the direction only when it exceeds ``|Vr| * drift_attitude_error_rad``, the
-    horizontal velocity error that this attitude error makes of the descent speed ``Vr``
-    (paper: 2 deg of navigation attitude error); below it the direction is X_l."""
+    """[rad] attitude error the withdrawal direction allows for when the navigation does not
+    estimate its own (the scalar filters; the error-state filter gives its 3-sigma): the drift
+    averaged under the parachute sets the direction only above ``|Vr|`` times this (paper: 2 deg
+    of navigation attitude error); below it the direction is X_l."""
     f_max_rad: float = tunable(positive(), 5.0 * _DEG, 25.0 * _DEG, "horizontal")
     """[rad] F_max, limit of the required deviation from the vertical (paper: 15 deg)."""
     tilt_rate_max_rad_s: float = positive()

@@ -94,6 +94,7 @@ from .navigation_layout import (  # noqa: F401  (re-exported)
     C_VEL_NOISE,
     C_VPN,
     E_N,
+    E_PHI,
     N_ACC,
     N_BA,
     N_CUTOFF,
@@ -314,6 +315,19 @@ def _eskf_correct(s, beams, c, beam, missing):
     if s[N_H] < c[C_CUTOFF_H]:
         end_dvdm(s, beams)
     return True
+
+
+@flight_function
+def tilt_sigma_rad(s, c):
+    """[rad] 1-sigma of the attitude error about a horizontal axis (the larger of X_l, Y_l).
+
+    NaN for the scalar filters, which do not estimate their attitude error. A tilt error about a
+    horizontal axis turns the vertical velocity into a horizontal error.
+    """
+    if c[C_FILTER] == 0.0:
+        return math.nan
+    p = max(s[N_P + E_N * E_PHI + E_PHI], s[N_P + E_N * (E_PHI + 1) + E_PHI + 1])
+    return math.sqrt(p)
 
 
 @flight_function

@@ -26,7 +26,7 @@ from .control import (
     c3_start,
 )
 from .gains import GainSet
-from .gains_array import pack_gains
+from .gains_array import H_DRIFT_ATT, pack_gains
 from .guidance import (
     U_DT_IT,
     U_DT_TR,
@@ -56,6 +56,7 @@ from .navigation import (
     dvdm_active,
     new_navigation,
     propagate,
+    tilt_sigma_rad,
 )
 from .telemetry import (
     T_DT_IT,
@@ -166,7 +167,9 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
         cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0
     elif ip >= 9:
         if ks[K_STARTED] == 0.0:
-            c3_start(ks, g, vx, vy, vr)
+            sigma = tilt_sigma_rad(ns, nc)  # the filter's own 3 sigma, or the gain's bound
+            attitude = 3.0 * sigma if sigma == sigma else g[H_DRIFT_ATT]
+            c3_start(ks, g, vx, vy, vr, attitude)
         t9 = us[U_MODE_T + 9]
         dt_it = intense_braking_forecast(g, h, vr)
         c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)

@@ -5,9 +5,13 @@ sec. 5.4.2: over N independent runs, the average normalised estimation error squ
 ``eps = dv^T P_v^-1 dv`` of a consistent filter is chi-square with 3N degrees of freedom divided by
 N; its two-sided 95 % band for N = 200 is [2.670, 3.349] (``scipy.stats.chi2.ppf``).
 
-The error is taken at the TMI row of the first foot contact of each landing against the truth at
-that row's time (the recorded state before the contact step: :mod:`sim.navigation_error`,
-"Timing").
+The error is taken one cycle (5 ms) before the TMI row of the first foot contact of each
+landing, against the truth at that row's time (the recorded state before its step:
+:mod:`sim.navigation_error`, "Timing"). Not at the contact row itself: the RK4 stages of the step
+before a foot reaches the ground already reach below it, and the legs' damping (zeta 0.97, ~16 kN
+per foot at 2 m/s) puts up to 0.014 m/s into the truth of that row, which the filter cannot know;
+at seed 2026 that made the mean NEES 3.84 (case 33: 71.8), against 3.11 with the springier legs
+of zeta 0.49.
 """
 
 from __future__ import annotations
@@ -15,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 from scipy import stats
 
 from marsbrake.dynamics.terrain import Terrain
@@ -30,12 +33,11 @@ N_CASES, SEED = 200, 2026
 EXPECTED = {
     # chi2(3N)/N, two-sided 95 %, N = 200 (Bar-Shalom et al. 2001, sec. 5.4.2)
     "band": tuple(stats.chi2.ppf([0.025, 0.975], 3 * N_CASES) / N_CASES),
-    # measured with the shipped settings, 200 cases each, seeds 1-10 and 2026, on the loop with
-    # the swinging canopy and the IMU increments integrated from the force under each cycle's
-    # inputs (the riser release and the LTE steps no longer leak into the trapezoid): 3.12 3.27
-    # 2.49 2.76 2.85 3.92 3.51 2.81 3.17 3.07 | 3.07 (mean of the 11: 3.09, 8 of 11 within the
-    # band; before that IMU fix 3.40, 5 of 11). The per-case NEES has heavier tails than chi2(3)
-    # (the dispersed DVDM noise scale U(0.5, 1.5), unknown to the filter per case).
+    # measured with the shipped settings, 200 cases each, one cycle before contact: seed 2026
+    # 2.82, seeds 1-3 2.98 3.15 2.48 (3 of 4 within the band). At the contact row, on the
+    # springier legs (zeta 0.49), seeds 1-10 and 2026 gave 3.12 3.27 2.49 2.76 2.85 3.92 3.51
+    # 2.81 3.17 3.07 | 3.07. The per-case NEES has heavier tails than chi2(3) (the dispersed
+    # DVDM noise scale U(0.5, 1.5), unknown to the filter per case).
     # Seed 2026, the project's campaign seed, is the test's.
     # the paper's scalar filters: variances inflated by hand (velocity process noise 1e-2, not a
     # sensor figure) to cover the attitude error they cannot see: far below the band (0.57)
@@ -53,18 +55,19 @@ def _campaign(nav: NavigationConfig):
         scenario, kwargs, _ = case_inputs(camp, i)
         landing = fly(scenario, **kwargs, nav_config=nav, record=True)
         k = int(np.flatnonzero((landing.x == landing.x_contact).all(axis=1))[0])
-        tm, x = landing.telemetry.array()[k], landing.x[k - 1]
-        assert np.array_equal(tm, landing.contact_telemetry, equal_nan=True)
+        assert np.array_equal(landing.telemetry.array()[k], landing.contact_telemetry,
+                              equal_nan=True)
+        tm, x = landing.telemetry.array()[k - 1], landing.x[k - 2]  # one cycle before contact
         dv = np.array([tm[T_VX], tm[T_VY], tm[T_VR]]) - x[3:6]
         p = tm[T_NAV_P:T_NAV_P + 7]
         cov = np.array([[p[1], p[4], p[5]], [p[4], p[2], p[6]], [p[5], p[6], p[3]]])
         nees.append(float(dv @ np.linalg.solve(cov, dv)))
         v_err.append(float(np.linalg.norm(dv)))
-        if i == 0:  # the contact figure of the report is this one (a recorded landing)
+        if i == 0:  # the contact figure of the report is the contact row's (a recorded landing)
             at_contact = navigation_error_at_contact(landing, scenario)
             terrain = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad)
-            assert at_contact == navigation_error(tm, x, terrain)
-            assert at_contact.velocity_m_s == pytest.approx(v_err[0], rel=1e-12)
+            assert at_contact == navigation_error(landing.contact_telemetry, landing.x[k - 1],
+                                                  terrain)
     return np.array(nees), np.array(v_err)
 
 

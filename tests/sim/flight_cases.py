@@ -139,7 +139,7 @@ def _navigation_direct() -> dict[str, np.ndarray]:
                                 h, *normal, *tilt_program(0.0, 0.0)])
     # loop closure with no drift to speak of: withdraw along X_l, the speed program on
     k = np.zeros(K_SIZE)
-    c3_start(k, pack_gains(GAINS), 0.1, -0.2, -40.0)
+    c3_start(k, pack_gains(GAINS), 0.1, -0.2, -40.0, 0.035)
     out["closure-without-drift"] = k
     return out
 
@@ -189,7 +189,7 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
         "stale-gain-layout": lambda: _flight(WORST, edit=_stale_gain_layout),
         "beams-aged-out": lambda: _flight(sep, nav=dataclasses.replace(NAV, dvdm_max_age_polls=1)),
         "slope-steeper-than-navigation-accepts": lambda: _flight(
-            slope, nav=dataclasses.replace(NAV, max_slope_rad=math.radians(5.0))),
+            slope, nav=dataclasses.replace(NAV, max_slope_rad=math.radians(3.0))),
         "imu-dropout": lambda: _flight(sep, edit=_imu_dropout),
         "dvdm-garbage": lambda: _flight(sep, edit=_dvdm_garbage),
         "touch-sensor-stop-before-contact": lambda: _flight(low, sensors=early_touch),

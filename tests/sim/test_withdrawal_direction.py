@@ -1,4 +1,4 @@
-"""The withdrawal direction: the drift averaged before loop closure, trusted above |Vr| * 2 deg.
+"""The withdrawal direction: the drift averaged before loop closure, trusted above |Vr| * d.
 
 Expected values and their sources:
 
@@ -7,10 +7,12 @@ Expected values and their sources:
   at Vr = -40 m/s is below 40 m/s * 2 deg = 40 * 0.0349 = 1.40 m/s: the direction is X_l;
 * the paper's 2 deg navigation attitude error (sec. 3.3; ``drift_attitude_error_deg`` of
   ``results/gains/paper.toml``);
-* measured, 200 dispersed cases at seeds 2026 and 7 (``CampaignConfig(n=200, seed)``, the ESKF):
-  0 withdrawals under 80 m where judged; the direction of the cases above the threshold is within
-  3.1 deg (seed 2026) and 2.7 deg (seed 7) of the true drift, median 0.4-0.5 deg (the velocity at
-  closure alone: median 0.7, max 4.2-5.4 deg). The test allows 5 deg;
+* measured, 200 dispersed cases at seed 2026 (``CampaignConfig(n=200, seed=2026)``, the ESKF,
+  whose own 3-sigma sets the threshold): 0 withdrawals under 80 m where judged; for drifts above
+  1.1 |Vr| 2 deg the direction is within 3.15 deg of the true drift, median 0.38 deg (the
+  velocity at closure alone: median 0.7, max 4.2 deg). The test allows 5 deg. With the fixed
+  2 deg threshold also for the ESKF, 2 of 2000 cases at seeds 7 and 11 went along X_l against a
+  1.7-2 m/s drift and withdrew 69-75 m; with the filter's 3-sigma, 2000/2000 at seeds 2026, 7, 11;
 * with the paper's scalar filters, ``paper-withdrawal`` navigates its 1 m/s drift as 0.7-0.8
   m/s some 50 deg off (tests/navigation/test_paper_cases.py), below the 1.2 m/s threshold of its
   ~34 m/s descent: it withdraws along X_l instead of 50 deg off the drift.
@@ -40,7 +42,7 @@ DIRECTION_ERROR_MAX_DEG = 5.0
 def _closure(drift_sum, drift_t, v_closure, vr):
     k = np.zeros(K_SIZE)
     k[K_DRIFT], k[K_DRIFT + 1], k[K_DRIFT_T] = *drift_sum, drift_t
-    c3_start(k, G, *v_closure, vr)
+    c3_start(k, G, *v_closure, vr, math.radians(2.0))
     return k
 
 
