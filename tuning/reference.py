@@ -58,7 +58,8 @@ def transcription(problem: DescentProblem, nodes: int) -> Ipopt3Dof:
 
 
 def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
-            nodes: int | None = None, bracket: bool = True) -> ReferenceSolution:
+            nodes: int | None = None, bracket: bool = True, reuse: bool = True
+            ) -> ReferenceSolution:
     """Fuel-optimal reference landing with its certified convex bracket.
 
     Parameters
@@ -75,6 +76,11 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
         (3-DoF only): IPOPT alone from the analytic guess on the built transcription, the cost
         of one solve (~0.05 s on ``paper-worst``: a grid of initial states), no ``bound``; a
         failure is then IPOPT's status, never "infeasible".
+    reuse
+        Solve on the transcription built for this problem's structure (:func:`transcription`,
+        scaled for the first problem it was built for). False: build one for this problem
+        alone, so that the result does not depend on what was solved before in the process
+        (``marsbrake compare`` gives the same digits for any order and number of workers).
 
     Returns
     -------
@@ -97,7 +103,7 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
     if nodes < 2:
         raise ValueError(f"nodes: must be >= 2, got {nodes}")
     if not bracket and model == "3dof":
-        nlp = transcription(problem, nodes)
+        nlp = transcription(problem, nodes) if reuse else Ipopt3Dof(problem, nodes)
         sc = problem.scenario
         ref = nlp.solve(analytic_guess(problem, nodes), r0_m=sc.r0_m, v0_m_s=sc.v0_m_s,
                         m0_kg=problem.m0_kg)
@@ -109,7 +115,8 @@ def optimal(problem: DescentProblem | str | Path, *, model: str = "3dof",
     if not conv.ok:
         raise NoSolution(conv.status, conv.reason)
     if model == "3dof":
-        ref = solve_3dof(problem, nodes, convex=conv, nlp=transcription(problem, nodes))
+        ref = solve_3dof(problem, nodes, convex=conv,
+                         nlp=transcription(problem, nodes) if reuse else None)
         conv = conv.at_final_time(ref.tf_s)
     else:
         from .ipopt_6dof import solve_6dof
