@@ -7,10 +7,11 @@ import json
 import math
 
 from marsbrake import tomlio
+from marsbrake.studies.optimal_start import load_start
 from marsbrake.tuning.convex import solve_convex
 from marsbrake.tuning.ipopt_3dof import solve_3dof
 from marsbrake.tuning.ipopt_6dof import solve_6dof
-from marsbrake.tuning.problem import DescentProblem, load_problem
+from marsbrake.tuning.problem import DescentProblem
 
 EXIT_NO_SOLUTION = 3
 
@@ -27,6 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="time intervals (default: 100 for 3dof, 40 for 6dof)")
     parser.add_argument("--guess", choices=("convex", "analytic"), default="convex",
                         help="IPOPT 3-DoF initial guess (default: the convex solution)")
+    parser.add_argument("--from", dest="from_", metavar="FILE|RUN_DIR",
+                        help="start from a separation state: a `marsbrake simulate --json` "
+                             "output (its `separation` and `withdrawal_judged`; the rest from "
+                             "--scenario) or a Monte Carlo run directory with --case")
+    parser.add_argument("--case", type=int, metavar="ID",
+                        help="with --from RUN_DIR: the campaign case, flown again to its "
+                             "separation (its dispersed vehicle; --scenario is not used)")
     parser.add_argument("--json", metavar="OUT", help="write the result as JSON")
     parser.add_argument("--plot", metavar="OUT.png", help="trajectory, thrust and tilt plot")
 
@@ -75,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
     output_file("--json", args.json)
     output_file("--plot", args.plot)
-    problem = load_problem(args.scenario, args.vehicle)
+    problem = load_start(args)
     nodes = args.nodes if args.nodes is not None else (100 if args.model == "3dof" else 40)
     if nodes < 2:
         raise tomlio.ConfigError("--nodes", f"must be >= 2, got {nodes}")

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from marsbrake.dynamics import VehicleParams, layout, load_vehicle
+from marsbrake.dynamics import VehicleParams, load_vehicle
 from marsbrake.gnc.gains import GainSet
 from marsbrake.sim.campaign.case import case_inputs
 from marsbrake.sim.campaign.config import CampaignConfig
@@ -39,9 +39,9 @@ from marsbrake.sim.report import NonFiniteStateError, TouchdownReport
 from marsbrake.sim.scenario import Scenario
 
 from .compare_grid import CompareGrid, GridState
-from .problem import DescentProblem, DescentVehicle
+from .problem import DescentProblem
 from .reference import NoSolution, optimal
-from .separation import separation_problem
+from .separation import case_vehicle, separation_problem
 
 MODES = (8, 9, 10, 11)
 """The heuristic's modes after separation whose fuel a row reports (ip 8 is the short
@@ -68,19 +68,6 @@ class Task:
     case_id: int | None = None
     """None: the state itself; else case ``case_id`` of the dispersed campaign (``seed``)."""
     seed: int = DISPERSED_SEED
-
-
-def _reference_vehicle(vehicle: VehicleParams, kwargs: dict | None) -> DescentVehicle:
-    """Return the descent vehicle the optimum flies: the case's thrust and Isp scales and mass."""
-    dv = DescentVehicle.from_params(vehicle)
-    if kwargs is None:
-        return dv
-    p, m0 = kwargs["p"], kwargs["mass_kg"]
-    ts, isp = float(p[layout.THRUST_SCALE]), float(p[layout.ISP_SCALE])
-    return dataclasses.replace(
-        dv, wet_mass_kg=m0, dry_mass_kg=m0 - (dv.wet_mass_kg - dv.dry_mass_kg),
-        thrust_min_N=dv.thrust_min_N * ts, thrust_max_N=dv.thrust_max_N * ts,
-        exhaust_velocity_m_s=dv.exhaust_velocity_m_s * isp)
 
 
 def _flight(task: Task, vehicle: VehicleParams) -> tuple[Scenario, dict | None]:
@@ -136,7 +123,7 @@ def run_task(task: Task, vehicle: VehicleParams | None = None, nodes: int = NODE
         return {**row, "status": "no-separation", "reason": r.cause or "never separated",
                 **NULL_OPTIMUM}
     row.update(_heuristic(r))
-    dv = _reference_vehicle(vehicle, kwargs)
+    dv = case_vehicle(vehicle, kwargs)
     problem = separation_problem(DescentProblem(dv, sc), report=r,
                                  contact_height_m=contact_height_m(vehicle))
     try:

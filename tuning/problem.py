@@ -215,11 +215,13 @@ class DescentProblem:
         return vh / n if n > 0 else np.array([1.0, 0.0])
 
 
-def load_problem(scenario: str | Path, vehicle: str | Path | None = None) -> DescentProblem:
+def load_problem(scenario: str | Path, vehicle: str | Path | None = None, *,
+                 separation: bool = True) -> DescentProblem:
     """Load a scenario and its vehicle (``vehicle`` overrides the scenario's ``vehicle`` key).
 
     A scenario that starts under the parachute (start mode 1 or 6) is posed from the separation
-    state the flight loop reaches with the paper gains (:mod:`tuning.separation`).
+    state the flight loop reaches with the paper gains (:mod:`tuning.separation`); with
+    ``separation=False`` it is returned as loaded (``optimal --from`` gives the state).
 
     Raises
     ------
@@ -233,7 +235,7 @@ def load_problem(scenario: str | Path, vehicle: str | Path | None = None) -> Des
         if vehicle != "marsbrake":
             vehicle = path.parent / vehicle
     problem = DescentProblem(load_descent_vehicle(vehicle), sc)
-    if sc.start_mode == 8:
+    if sc.start_mode == 8 or not separation:
         return problem
     from .separation import separation_problem
     return separation_problem(problem)

@@ -17,28 +17,51 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from marsbrake.dynamics import VehicleParams, layout
 from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.sim.campaign.case import case_inputs
+from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.flight import fly
 from marsbrake.sim.report import TouchdownReport
 from marsbrake.sim.scenario import Scenario
 from marsbrake.tomlio import ConfigError
 
-from .problem import DescentProblem
+from .problem import DescentProblem, DescentVehicle
 
 
-def scenario_at_separation(sc: Scenario, r: TouchdownReport, contact_height_m: float = 0.0
-                           ) -> Scenario:
-    """Return ``sc`` restarted at separation (start mode 8) from the flown landing's report ``r``.
+def scenario_from_state(sc: Scenario, r_m, v_m_s, mass_kg: float, withdrawal_judged: bool,
+                        contact_height_m: float = 0.0) -> Scenario:
+    """Return ``sc`` restarted at separation (start mode 8) from a separation state.
 
     Parameters
     ----------
     sc
         The scenario the landing flew (its touchdown velocity and withdrawal rule are kept).
-    r
-        Its touchdown report: the true separation position, velocity and mass.
+    r_m, v_m_s, mass_kg
+        [m], [m/s], [kg] the true position, velocity (up positive) and mass at separation.
+    withdrawal_judged
+        The loop judged the withdrawal (the paper requires the manoeuvre): the reference keeps
+        the constraint, along the scenario's azimuth or its initial drift.
     contact_height_m
         [m] height of the centre of mass above the ground when the feet touch: the reference
         lands its point mass there (its ground is lowered by this much). 0: at the ground.
+    """
+    x, y, z = (float(c) for c in r_m)
+    return dataclasses.replace(
+        sc, start_mode=8, r0_m=(x, y, z - contact_height_m),
+        v0_m_s=tuple(float(c) for c in v_m_s), mass_kg=float(mass_kg),
+        body_rate_B_rad_s=(0.0, 0.0, 0.0),
+        description=f"{sc.name} from the flight loop's separation state",
+        withdrawal_min_m=sc.withdrawal_min_m if withdrawal_judged else 0.0,
+        withdrawal_azimuth_rad=(sc.withdrawal_azimuth_rad if sc.withdrawal_azimuth_rad is not None
+                                else sc.horizontal_azimuth_rad) if withdrawal_judged else None)
+
+
+def scenario_at_separation(sc: Scenario, r: TouchdownReport, contact_height_m: float = 0.0
+                           ) -> Scenario:
+    """Return ``sc`` restarted at separation from the flown landing's report ``r``.
+
+    See :func:`scenario_from_state`.
 
     Raises
     ------
@@ -48,15 +71,8 @@ def scenario_at_separation(sc: Scenario, r: TouchdownReport, contact_height_m: f
     if not math.isfinite(r.separation_mass_kg):
         raise ConfigError("start_mode", f"scenario {sc.name!r} never reaches the separation "
                           f"command ({r.cause or 'no separation'})")
-    judged = r.withdrawal_judged
-    x, y, z = r.separation_r_L_m
-    return dataclasses.replace(
-        sc, start_mode=8, r0_m=(x, y, z - contact_height_m), v0_m_s=r.separation_v_L_m_s,
-        mass_kg=r.separation_mass_kg, body_rate_B_rad_s=(0.0, 0.0, 0.0),
-        description=f"{sc.name} from the flight loop's separation state",
-        withdrawal_min_m=sc.withdrawal_min_m if judged else 0.0,
-        withdrawal_azimuth_rad=(sc.withdrawal_azimuth_rad if sc.withdrawal_azimuth_rad is not None
-                                else sc.horizontal_azimuth_rad) if judged else None)
+    return scenario_from_state(sc, r.separation_r_L_m, r.separation_v_L_m_s,
+                               r.separation_mass_kg, r.withdrawal_judged, contact_height_m)
 
 
 def separation_scenario(problem: DescentProblem, gains: GainSet | None = None,
@@ -88,3 +104,36 @@ def separation_problem(problem: DescentProblem, gains: GainSet | None = None,
     """Return ``problem`` posed from its scenario's separation state (see the module)."""
     return DescentProblem(problem.vehicle,
                           separation_scenario(problem, gains, report, contact_height_m))
+
+
+def case_vehicle(vehicle: VehicleParams, fly_kwargs: dict | None) -> DescentVehicle:
+    """Return the descent vehicle of a campaign case: its thrust and Isp scales and mass.
+
+    ``fly_kwargs`` are the case's arguments of :func:`sim.flight.fly`
+    (:func:`sim.campaign.case.case_inputs`); None: the nominal vehicle.
+    """
+    dv = DescentVehicle.from_params(vehicle)
+    if fly_kwargs is None:
+        return dv
+    p, m0 = fly_kwargs["p"], fly_kwargs["mass_kg"]
+    ts, isp = float(p[layout.THRUST_SCALE]), float(p[layout.ISP_SCALE])
+    return dataclasses.replace(
+        dv, wet_mass_kg=m0, dry_mass_kg=m0 - (dv.wet_mass_kg - dv.dry_mass_kg),
+        thrust_min_N=dv.thrust_min_N * ts, thrust_max_N=dv.thrust_max_N * ts,
+        exhaust_velocity_m_s=dv.exhaust_velocity_m_s * isp)
+
+
+def campaign_case_problem(config: CampaignConfig, case_id: int) -> DescentProblem:
+    """Return the problem from the separation of case ``case_id`` of a campaign, flown again.
+
+    The case flies as in its campaign (its dispersions, faults and noise); the reference flies
+    its vehicle (:func:`case_vehicle`).
+
+    Raises
+    ------
+    ConfigError
+        The case never separated.
+    """
+    sc, kwargs, _ = case_inputs(config, case_id)
+    r = fly(sc, **kwargs, record=False).report
+    return DescentProblem(case_vehicle(config.vehicle, kwargs), scenario_at_separation(sc, r))
