@@ -42,7 +42,8 @@ def _cells(rows: list[dict[str, Any]], grid: str) -> tuple[list, list, np.ndarra
     for r, x, y in zip(mine, xk, yk):
         i, j = ys.index(y), xs.index(x)
         values[i, j] = math.nan if r["ratio"] is None else r["ratio"]
-        status[i][j] = r["status"]
+        status[i][j] = r["status"] if r["ratio"] is None else (
+            "" if r.get("heuristic_landed") else "\n(not landed)")
     return xs, ys, values, status
 
 
@@ -52,7 +53,7 @@ def _heat(ax, fig, xs, ys, values, status, vmin, vmax, title, xlabel, ylabel, xf
     for i in range(len(ys)):
         for j in range(len(xs)):
             v = values[i, j]
-            text = f"{v:.3f}" if math.isfinite(v) else (status[i][j] or "-")
+            text = f"{v:.3f}{status[i][j]}" if math.isfinite(v) else (status[i][j] or "-")
             ax.text(j, i, text, ha="center", va="center", fontsize=8,
                     color="white" if not math.isfinite(v) or v < 0.5 * (vmin + vmax) else "black")
     ax.set_xticks(range(len(xs)), [xfmt(x) for x in xs])
@@ -119,7 +120,9 @@ def plot_phases(rows: list[dict[str, Any]], path: str | Path, title: str = "") -
                label="+ gravity loss m g dt / v_e of the longer flight")
         for k, r in enumerate(mine):
             if r["ratio"] is not None:
-                ax.text(k, bottom[k], f"{r['ratio']:.2f}", ha="center", va="bottom", fontsize=8)
+                top = max(bottom[k], opt[k] + loss[k])
+                mark = "" if r["heuristic_landed"] else "\n(not landed)"
+                ax.text(k, top, f"{r['ratio']:.2f}{mark}", ha="center", va="bottom", fontsize=8)
             else:
                 ax.text(k + 0.2, 0.0, r["status"], ha="center", va="bottom", rotation=90,
                         fontsize=7)
