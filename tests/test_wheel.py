@@ -29,7 +29,8 @@ EXPECTED = {
     "top_level": {"marsbrake"},
     "data": {"marsbrake/gains/paper.toml", "marsbrake/dynamics/data/reference_lander.toml",
              "marsbrake/dynamics/data/sensors.toml", "marsbrake/sim/data/dispersions.toml",
-             "marsbrake/sim/data/scenarios/paper-worst.toml"},
+             "marsbrake/sim/data/scenarios/paper-worst.toml",
+             "marsbrake/tuning/data/compare_grids.toml"},
 }
 
 
