@@ -23,6 +23,7 @@ COMMANDS = {
     "montecarlo": "marsbrake.studies.cmd_montecarlo",
     "tune": "marsbrake.studies.cmd_tune",
     "verify": "marsbrake.studies.cmd_verify",
+    "study": "marsbrake.studies.cmd_study",
 }
 EPILOG = ("exit codes: 0 done, 1 a check failed, 2 bad input, 3 no solution, "
           "4 interrupted (cluster lost; resume the run directory)")

@@ -1,0 +1,216 @@
+"""What every study shares: its outputs, its failed cells, its exit code (docs/design.md, Studies).
+
+A study collects its tables, figures and data in a :class:`StudyOutputs` and writes them all at
+the end (:meth:`StudyOutputs.finish`), each file atomically (text through
+:func:`marsbrake.tomlio.atomic_write_text`, a PNG drawn to a temporary name and renamed). A cell
+that cannot finish (a campaign that raises, a solver without a solution) is recorded with its
+reason (:meth:`StudyOutputs.cell`) and the study goes on; then every file is written with a
+``.partial`` infix (``tables/montecarlo.partial.md``), so that a good result from an earlier run
+is never replaced by a partial one, and the exit code is non-zero. A complete run removes the
+``.partial`` files it supersedes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from marsbrake.sim.campaign.statistics import json_safe
+from marsbrake.studies.errors import EXIT_NO_SOLUTION
+from marsbrake.tomlio import atomic_write_text
+
+EXIT_DONE, EXIT_CHECK = 0, 1
+PARTIAL = ".partial"
+SUBDIRS = ("tables", "figures", "data")
+
+
+class NoSolution(RuntimeError):
+    """A cell without a solution (infeasible, or a solver that did not converge): exit 3."""
+
+
+def partial_name(path: Path) -> Path:
+    """Return ``path`` with ``.partial`` before its suffix (``a.md`` -> ``a.partial.md``)."""
+    return path.with_name(path.stem + PARTIAL + path.suffix)
+
+
+def fmt(value: Any, digits: int = 4) -> str:
+    """Format a number for a table (``nan``/None as ``n/a``), anything else with ``str``."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "n/a" if not math.isfinite(value) else f"{value:.{digits}g}"
+    return str(value)
+
+
+def markdown(headers: Sequence[str], rows: Sequence[Sequence[Any]], title: str = "",
+             notes: Sequence[str] = ()) -> str:
+    """Return a Markdown table (title line and notes above it)."""
+    lines = [f"# {title}", ""] if title else []
+    lines += [*notes, ""] if notes else []
+    lines.append("| " + " | ".join(headers) + " |")
+    lines.append("|" + "---|" * len(headers))
+    lines += ["| " + " | ".join(fmt(v).replace("|", "/") for v in r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def csv_text(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """Return the rows as CSV text (numbers at full precision, NaN/None empty)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(headers)
+    for r in rows:
+        w.writerow(["" if v is None or (isinstance(v, float) and not math.isfinite(v))
+                    else repr(v) if isinstance(v, float) else v for v in r])
+    return buf.getvalue()
+
+
+def write_png(path: Path, draw: Callable[[Path], None]) -> None:
+    """Call ``draw(tmp)`` to write a PNG to a temporary name beside ``path``, then rename it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    try:
+        draw(tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def save_figure(fig, dpi: int = 110) -> Callable[[Path], None]:
+    """Return a ``draw(path)`` that saves a matplotlib ``Figure`` (and closes it with pyplot)."""
+    def draw(path: Path) -> None:
+        fig.savefig(path, dpi=dpi, format="png")
+        with contextlib.suppress(Exception):
+            import matplotlib.pyplot as plt
+            plt.close(fig)
+    return draw
+
+
+class StudyOutputs:
+    """The outputs of one study run, written at :meth:`finish` (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir
+        Root of the output layout: ``tables/``, ``figures/``, ``data/`` under it.
+    name
+        The study's name: the stem of its files and the prefix of its progress lines.
+    """
+
+    def __init__(self, out_dir: Path, name: str):
+        self.out_dir, self.name = Path(out_dir), name
+        self._texts: dict[Path, str] = {}
+        self._figures: dict[Path, Callable[[Path], None]] = {}
+        self.failures: dict[str, str] = {}
+        self.checks: dict[str, str] = {}
+        self._codes: list[int] = []
+        self.t0 = time.perf_counter()
+
+    def progress(self, message: str) -> None:
+        """Print a progress line on stderr."""
+        print(f"study {self.name}: {message} ({time.perf_counter() - self.t0:.1f} s)",
+              file=sys.stderr, flush=True)
+
+    def _path(self, subdir: str, filename: str) -> Path:
+        if subdir not in SUBDIRS:
+            raise ValueError(f"subdir must be one of {SUBDIRS}, got {subdir!r}")
+        return self.out_dir / subdir / filename
+
+    def table(self, stem: str, headers: Sequence[str], rows: Sequence[Sequence[Any]],
+              title: str = "", notes: Sequence[str] = ()) -> None:
+        """Add ``tables/STEM.md`` and ``tables/STEM.csv`` of the same rows."""
+        self._texts[self._path("tables", stem + ".md")] = markdown(headers, rows, title, notes)
+        self._texts[self._path("tables", stem + ".csv")] = csv_text(headers, rows)
+
+    def data(self, stem: str, obj: Any) -> None:
+        """Add ``data/STEM.json`` (NaN as null)."""
+        text = json.dumps(json_safe(obj), indent=1) + "\n"
+        self._texts[self._path("data", stem + ".json")] = text
+
+    def text(self, subdir: str, filename: str, text: str) -> None:
+        """Add any text file (e.g. ``data/tuning-gains.toml``)."""
+        self._texts[self._path(subdir, filename)] = text
+
+    def figure(self, stem: str, draw: Callable[[Path], None]) -> None:
+        """Add ``figures/STEM.png``, drawn at :meth:`finish` by ``draw(path)``."""
+        self._figures[self._path("figures", stem + ".png")] = draw
+
+    def fail(self, cell: str, reason: str, code: int = EXIT_CHECK) -> None:
+        """Record a cell that could not finish, with its one-line reason."""
+        self.failures[cell] = " ".join(reason.split())
+        self._codes.append(code)
+        self.progress(f"cell {cell} FAILED: {self.failures[cell]}")
+
+    def check(self, label: str, ok: bool, message: str) -> bool:
+        """Record a check; a failed one makes the exit code 1 (the outputs stay complete)."""
+        if not ok:
+            self.checks[label] = message
+            self._codes.append(EXIT_CHECK)
+            self.progress(f"check {label} failed: {message}")
+        return ok
+
+    @contextlib.contextmanager
+    def cell(self, label: str) -> Iterator[None]:
+        """Run a cell: an exception inside is recorded as its failure and not raised.
+
+        :class:`NoSolution` counts as exit 3, any other exception as exit 1; ``KeyboardInterrupt``
+        propagates.
+        """
+        try:
+            yield
+        except NoSolution as exc:
+            self.fail(label, f"no solution: {exc}", EXIT_NO_SOLUTION)
+        except Exception as exc:  # noqa: BLE001 - a cell's failure is data, the study goes on
+            last = traceback.extract_tb(exc.__traceback__)[-1]
+            self.fail(label, f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:"
+                      f"{last.lineno})")
+
+    @property
+    def partial(self) -> bool:
+        """True when some cell failed: the files get the ``.partial`` infix."""
+        return bool(self.failures)
+
+    def finish(self) -> int:
+        """Write every file (``.partial`` when a cell failed); return the exit code."""
+        partial = self.partial
+        written = []
+        for path, text in self._texts.items():
+            target = partial_name(path) if partial else path
+            atomic_write_text(target, text)
+            written.append(target)
+        for path, draw in self._figures.items():
+            target = partial_name(path) if partial else path
+            try:
+                write_png(target, draw)
+                written.append(target)
+            except Exception as exc:  # noqa: BLE001 - a figure that fails is a failed cell
+                self.fail(f"figure {path.name}", f"{type(exc).__name__}: {exc}")
+        if not partial and not self.failures:
+            for path in [*self._texts, *self._figures]:
+                partial_name(path).unlink(missing_ok=True)  # superseded by a complete run
+        for p in written:
+            self.progress(f"wrote {p}")
+        code = max(self._codes, default=EXIT_DONE)
+        if self.failures and code == EXIT_DONE:
+            code = EXIT_CHECK
+        return code
+
+
+def gain_sets() -> list[tuple[str, Any]]:
+    """Return ``(file stem, GainSet)`` of every committed set in ``results/gains/``, paper first."""
+    from marsbrake.gnc.gains import PAPER_GAINS, gains_dir, load_gains
+
+    paths = sorted(gains_dir().glob("*.toml"), key=lambda p: (p.name != PAPER_GAINS, p.name))
+    return [(p.stem, load_gains(p)) for p in paths]
