@@ -62,7 +62,7 @@ def markdown(headers: Sequence[str], rows: Sequence[Sequence[Any]], title: str =
     lines += [*notes, ""] if notes else []
     lines.append("| " + " | ".join(headers) + " |")
     lines.append("|" + "---|" * len(headers))
-    lines += ["| " + " | ".join(fmt(v).replace("|", "/") for v in r) + " |" for r in rows]
+    lines += ["| " + " | ".join(fmt(v).replace("|", "\\|") for v in r) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
 
