@@ -54,6 +54,10 @@ def fig10(landing: Landing, ideal: dict, ours: dict[str, float]) -> Callable[[Pa
     ax[1].plot(ideal["t_s"], ideal["vn_m_s"], **PAPER_STYLE, label="paper's process (Fig. 10)")
     k = int(np.argmax(ideal["tilt_deg"] >= 19.99))
     ax[1].plot(ideal["t_s"][k], 1.33, "r*", ms=10, label="paper: 1.33 m/s at 20 deg")
+    j = int(np.argmax(ideal["tilt_deg"] <= -19.99))
+    rev = int(np.argmax(ideal["t_s"] >= 12.0))
+    ax[1].plot(ideal["t_s"][j], ideal["vn_m_s"][rev] - 2.65, "rv", ms=9,
+               label="paper: 2.65 m/s lost at -20 deg")
     ax[1].axhline(15.0, color="tab:red", ls="-.", lw=1, label="paper: about 15 m/s")
     ax[1].set(xlabel="t from loop closure [s]", ylabel="horizontal speed [m/s]",
               title=f"distance L: ours {ours.get('fig10_L', math.nan):.0f} m, paper 127 m, "
