@@ -1,7 +1,8 @@
 """Run a Monte Carlo landing campaign (dispersions, faults) and report its statistics.
 
-Every file the campaign reads (gains, vehicle, dispersions) is loaded and checked, and every
-path it writes (run directory, --json, --plot) is checked, before the first case flies. The
+Every file the campaign reads (gains, vehicle, navigation, dispersions) is loaded and checked,
+and every path it writes (run directory, --json, --plot) is checked, before the first case flies.
+The
 default run directory is ``runs/montecarlo/seed<S>-n<N>`` in the current directory; when that
 exists, a complete run of the same campaign (equal config hash) found there or in a sibling
 ``seed<S>-n<N>-*`` is reported again, otherwise a new sibling named after the UTC time is used.
@@ -17,6 +18,7 @@ import sys
 from pathlib import Path
 
 from marsbrake.dynamics import load_vehicle
+from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign.config import N_MAX, CampaignConfig
 from marsbrake.sim.campaign.dispersions import load_dispersions
@@ -37,7 +39,7 @@ from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
 # options that define a campaign: a resumed campaign takes them from its run directory
-_CONFIG_OPTIONS = ("gains", "vehicle", "dispersions", "faults", "n", "seed", "selftest",
+_CONFIG_OPTIONS = ("gains", "vehicle", "navigation", "dispersions", "faults", "n", "seed", "selftest",
                    "chunk_size")
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
 WORKERS_MAX = 1024
@@ -48,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gains", metavar="FILE", help="gain set TOML (default: the flight one)")
     parser.add_argument("--vehicle", metavar="FILE",
                         help="vehicle TOML (default: the reference lander)")
+    parser.add_argument("--navigation", metavar="FILE",
+                        help="navigation settings TOML (default: gnc/data/navigation.toml)")
     parser.add_argument("--dispersions", metavar="FILE",
                         help="dispersion TOML (default: sim/data/dispersions.toml)")
     parser.add_argument("--faults", metavar="LIST",
@@ -103,9 +107,11 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
     faults = parse_faults(args.faults)
     gains = load_gains(checks.input_file("--gains", args.gains))
     vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
+    nav_path = checks.input_file("--navigation", args.navigation)
+    navigation = NavigationConfig.load(nav_path) if nav_path else NavigationConfig.default()
     disp = load_dispersions(checks.input_file("--dispersions", args.dispersions))
     return CampaignConfig(n=n, seed=seed, faults=faults, gains=gains, vehicle=vehicle,
-                          dispersions=disp,
+                          navigation=navigation, dispersions=disp,
                           case_model="selftest" if args.selftest else "closed-loop",
                           chunk_size=min(chunk, n))
 

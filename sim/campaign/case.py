@@ -134,6 +134,7 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
     faults = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
     scenario = case_scenario(case_id, d, gains, config.limits.withdrawal_min_m)
     kwargs = dict(gains=gains, vehicle=vehicle, sensors=case_sensors(sensors, d),
+                  nav_config=config.navigation,
                   p=plant_parameters(d, faults), faults=faults, rng=gens.noise, plant=plant,
                   mass_kg=vehicle.mass.wet_mass_kg * float(d["mass_scale"]),
                   imu_scale_B=(d["gyro_scale_factor"], d["accel_scale_factor"]))

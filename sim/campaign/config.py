@@ -1,7 +1,7 @@
 """A campaign's configuration and its identity by content.
 
 :class:`CampaignConfig` holds the *objects* a campaign flies -- the gain set, the vehicle, the
-sensor models and the dispersions -- never their paths. Its identity, :func:`config_hash`, is the
+sensor models, the navigation settings and the dispersions -- never their paths. Its identity, :func:`config_hash`, is the
 SHA-256 of their canonical text (:func:`marsbrake.tomlio.canonical`: TOML, field names, SI,
 exact floats) together with n, seed, faults, case model and limits. The same content read from
 two paths is the same campaign; a file rewritten in place is another one (docs/design.md, "One
@@ -22,6 +22,7 @@ from marsbrake import tomlio
 from marsbrake.dynamics import VehicleParams, load_vehicle
 from marsbrake.dynamics.sensors import SensorParams, load_sensors
 from marsbrake.gnc.gains import GainSet, load_gains
+from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.tomlio import ConfigError
 
 from ..outcome import TouchdownLimits
@@ -47,8 +48,8 @@ class CampaignConfig:
         Number of cases (1 .. :data:`N_MAX`) and campaign seed (0 .. 2**63 - 1).
     faults
         Fault names (:func:`.faults.parse_faults` order).
-    gains, vehicle, sensors, dispersions
-        What the cases fly.
+    gains, vehicle, sensors, navigation, dispersions
+        What the cases fly (``navigation``: the onboard filter and its settings).
     case_model
         One of :data:`CASE_MODELS`: a label of the case function, part of the identity (the
         function itself is passed to :func:`.run.run_campaign` as an object).
@@ -64,6 +65,7 @@ class CampaignConfig:
     gains: GainSet = field(default_factory=load_gains)
     vehicle: VehicleParams = field(default_factory=load_vehicle)
     sensors: SensorParams = field(default_factory=load_sensors)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig.default)
     dispersions: Dispersions = field(default_factory=load_dispersions)
     case_model: str = "closed-loop"
     chunk_size: int = 16
@@ -77,7 +79,8 @@ class CampaignConfig:
             if not lo <= value <= hi:
                 raise ConfigError(name, f"must be within [{lo}, {hi}], got {value}")
         for name, cls in (("gains", GainSet), ("vehicle", VehicleParams),
-                          ("sensors", SensorParams), ("dispersions", Dispersions),
+                          ("sensors", SensorParams), ("navigation", NavigationConfig),
+                          ("dispersions", Dispersions),
                           ("limits", TouchdownLimits)):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(name, f"must be a {cls.__name__} object, got "
@@ -89,9 +92,10 @@ class CampaignConfig:
 
     @cached_property
     def texts(self) -> dict[str, str]:
-        """Canonical text of the gains, vehicle, sensors and dispersions (what is hashed)."""
+        """Canonical text of the gains, vehicle, sensors, navigation and dispersions (hashed)."""
         return {"gains": tomlio.canonical(self.gains), "vehicle": tomlio.canonical(self.vehicle),
                 "sensors": tomlio.canonical(self.sensors),
+                "navigation": tomlio.canonical(self.navigation),
                 "dispersions": self.dispersions.canonical_text()}
 
     @cached_property
@@ -126,6 +130,8 @@ class CampaignConfig:
                                               "config.vehicle_toml"),
                 sensors=tomlio.from_canonical(SensorParams, data["sensors_toml"],
                                               "config.sensors_toml"),
+                navigation=tomlio.from_canonical(NavigationConfig, data["navigation_toml"],
+                                                 "config.navigation_toml"),
                 dispersions=dispersions_from_text(data["dispersions_toml"],
                                                   "config.dispersions_toml"),
                 case_model=data.get("case_model", "closed-loop"),
@@ -142,6 +148,6 @@ def config_hash(config: CampaignConfig) -> str:
     """Return the SHA-256 of what decides the results (never a path, never the chunk size).
 
     That is n, seed, faults, case model, limits and the canonical text of the gains, vehicle,
-    sensors and dispersions.
+    sensors, navigation settings and dispersions.
     """
     return config.hash

@@ -49,11 +49,11 @@ EXPECTED = {
 
 
 def _campaign(nav: NavigationConfig):
-    camp = CampaignConfig(n=N_CASES, seed=SEED)
+    camp = CampaignConfig(n=N_CASES, seed=SEED, navigation=nav)
     nees, v_err = [], []
     for i in range(N_CASES):
         scenario, kwargs, _ = case_inputs(camp, i)
-        landing = fly(scenario, **kwargs, nav_config=nav, record=True)
+        landing = fly(scenario, **kwargs, record=True)
         k = int(np.flatnonzero((landing.x == landing.x_contact).all(axis=1))[0])
         assert np.array_equal(landing.telemetry.array()[k], landing.contact_telemetry,
                               equal_nan=True)
