@@ -86,6 +86,21 @@ def c3_observe_drift(k, vx_m_s, vy_m_s, dt_s):
 
 
 @flight_function
+def drift_mean(k, vx_m_s, vy_m_s):
+    """[m/s] the drift (x, y): the mean of :func:`c3_observe_drift` so far, else ``(vx, vy)``."""
+    if k[K_DRIFT_T] > 0.0:
+        return k[K_DRIFT] / k[K_DRIFT_T], k[K_DRIFT + 1] / k[K_DRIFT_T]
+    return vx_m_s, vy_m_s
+
+
+@flight_function
+def drift_speed(k, vx_m_s, vy_m_s):
+    """[m/s] the magnitude of :func:`drift_mean`."""
+    ax, ay = drift_mean(k, vx_m_s, vy_m_s)
+    return math.sqrt(ax * ax + ay * ay)
+
+
+@flight_function
 def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
     """Loop closure: fix the withdrawal direction and whether the speed program is on.
 
@@ -98,10 +113,7 @@ def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
     estimate it. The speed program is off when the speed at closure exceeds Vn_min (the paper's
     law).
     """
-    if k[K_DRIFT_T] > 0.0:
-        ax, ay = k[K_DRIFT] / k[K_DRIFT_T], k[K_DRIFT + 1] / k[K_DRIFT_T]
-    else:
-        ax, ay = vx_m_s, vy_m_s
+    ax, ay = drift_mean(k, vx_m_s, vy_m_s)
     drift = math.sqrt(ax * ax + ay * ay)
     if drift > abs(vr_m_s) * attitude_error_rad:
         k[K_DIR], k[K_DIR + 1] = ax / drift, ay / drift

@@ -60,6 +60,10 @@ class VerticalGains:
     """[m] height at which intense braking ends; 0 - 10 km."""
     t_max_s: float = tunable(positive(range=(0.0, 600.0)), 3.0, 20.0, "vertical")
     """[s] duration of the first part of the withdrawal manoeuvre, from loop closure; <= 600."""
+    t_max_drift_s: float = tunable(positive(range=(0.0, 600.0)), 1.0, 20.0, "vertical")
+    """[s] t_max of the engine-start forecast when the drift averaged under the parachute
+    exceeds Vn_min: no withdrawal is flown, the constant-rate descent only has to leave time to
+    null the drift (a gain scheduled on the drift; the paper's law is ``t_max_s`` for all)."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
     open_loop_s: float = positive()

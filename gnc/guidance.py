@@ -6,6 +6,8 @@ that height):
 
 * engine-start forecast: ``h_tr = h_k + (t_max + dt_tr) |Vr| + 0.5 Vr^2 / (A_pr - g_m)`` and
   ``dt_tr = (h - h_tr) / |Vr|``; "Start" (ip 6 -> 7) when dt_tr < 0 on ``forecast_cycles`` cycles;
+  t_max is ``t_max_drift_s`` when the drift exceeds Vn_min (no withdrawal: a scheduled gain, the
+  paper's law when it equals ``t_max_s``);
 * intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
   ``dt_it = (h - h_it) / |Vr|``; ip 9 -> 10 when dt_it < 0;
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
@@ -32,6 +34,7 @@ import numpy as np
 from .gains_array import (
     D_TCD_MAX,
     D_TCD_MIN,
+    H_VN_MIN,
     S_DEL,
     S_INT,
     S_VR,
@@ -47,6 +50,7 @@ from .gains_array import (
     V_H_K,
     V_OPEN_LOOP,
     V_T_MAX,
+    V_T_MAX_DRIFT,
     V_WARMUP,
     Y_TIMES,
 )
@@ -73,10 +77,15 @@ def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
 
 
 @flight_function
-def engine_start_height(g, vr_m_s):
-    """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``."""
+def engine_start_height(g, vr_m_s, drift_m_s):
+    """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``.
+
+    ``drift_m_s`` [m/s] the horizontal speed: above Vn_min no withdrawal is flown and t_max is
+    ``t_max_drift_s``.
+    """
     speed = max(abs(vr_m_s), 1e-3)
-    return (g[V_H_K] + (g[V_T_MAX] + (g[V_WARMUP] + g[V_OPEN_LOOP])) * speed
+    t_max = g[V_T_MAX_DRIFT] if drift_m_s > g[H_VN_MIN] else g[V_T_MAX]
+    return (g[V_H_K] + (t_max + (g[V_WARMUP] + g[V_OPEN_LOOP])) * speed
             + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G]))
 
 
@@ -89,11 +98,12 @@ def intense_braking_forecast(g, h_m, vr_m_s):
 
 
 @flight_function
-def upr_cycle(s, g, t_s, h_m, vr_m_s, dt_s, dvdm_fix):
+def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
     """Advance the mode logic by one cycle and form the TCD command [rad] (eq. 4).
 
-    ``h_m``, ``vr_m_s``: navigation height and vertical speed (up positive); ``dvdm_fix``: the
-    navigation has had a DVDM solution (ip 5 -> 6).
+    ``h_m``, ``vr_m_s``: navigation height and vertical speed (up positive); ``drift_m_s``: the
+    horizontal speed for the engine-start forecast; ``dvdm_fix``: the navigation has had a DVDM
+    solution (ip 5 -> 6).
     """
     ip = int(s[U_IP])
     s[U_DT_TR] = s[U_DT_IT] = math.nan
@@ -106,7 +116,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, dt_s, dvdm_fix):
             ip = 6
             s[U_MODE_T + 6] = t_s
     elif ip == 6:
-        dt_tr = (h_m - engine_start_height(g, vr_m_s)) / max(abs(vr_m_s), 1e-3)
+        dt_tr = (h_m - engine_start_height(g, vr_m_s, drift_m_s)) / max(abs(vr_m_s), 1e-3)
         s[U_DT_TR] = dt_tr
         s[U_COUNT] = s[U_COUNT] + 1 if dt_tr < 0 else 0.0
         if s[U_COUNT] >= g[V_FORECAST]:

@@ -106,7 +106,7 @@ class GridState:
         """
         vr, vn = self.vertical_m_s, self.drift_m_s
         if self.height_m is None:
-            mode, h = 6, start_height_m(gains, vr)
+            mode, h = 6, start_height_m(gains, vr, vn)
         else:
             mode, h = 8, self.height_m
         return Scenario(

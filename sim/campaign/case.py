@@ -66,9 +66,10 @@ def plant_of(vehicle: VehicleParams) -> Plant:
     return plant
 
 
-def start_height_m(gains: GainSet, vertical_speed_m_s: float) -> float:
+def start_height_m(gains: GainSet, vertical_speed_m_s: float,
+                   horizontal_speed_m_s: float = 0.0) -> float:
     """[m] start height: the engine-start forecast h_tr plus ``PARACHUTE_LEAD_S`` of descent."""
-    h_tr = engine_start_height(pack_gains(gains), vertical_speed_m_s)
+    h_tr = engine_start_height(pack_gains(gains), vertical_speed_m_s, horizontal_speed_m_s)
     return h_tr + PARACHUTE_LEAD_S * vertical_speed_m_s
 
 
@@ -78,7 +79,7 @@ def case_scenario(case_id: int, d: dict, gains: GainSet,
     vr, vh = float(d["vertical_speed_m_s"]), float(d["horizontal_speed_m_s"])
     az = float(d["horizontal_azimuth_rad"])
     return Scenario(
-        name=f"case {case_id}", start_mode=6, r0_m=(0.0, 0.0, start_height_m(gains, vr)),
+        name=f"case {case_id}", start_mode=6, r0_m=(0.0, 0.0, start_height_m(gains, vr, vh)),
         v0_m_s=(vh * math.cos(az), vh * math.sin(az), -vr),
         body_rate_B_rad_s=tuple(map(float, d["body_rate_B_rad_s"])),
         nav_attitude_error_rad=tuple(map(float, d["nav_attitude_error_rad"])),
