@@ -14,14 +14,25 @@ from marsbrake.sim.campaign.faults import FaultDraw
 # engine-start forecast of the paper gains at 30 and 65 m/s (paper sec. 3.1: separation at
 # ~600 m for the slowest descent, 1000-1500 m for the fastest):
 # h_tr = 10 + 14.5 V + V^2 / (2 * 3.711), plus 5 s of parachute descent
+# With t_max scheduled on the drift (t_max_drift_s = 4 s above Vn_min = 8 m/s) the forecast at
+# 10 m/s of drift is (12 - 4) |Vr| lower; at 8 m/s (not above Vn_min) it is the paper's.
 EXPECTED = {"h0_30_m": 10 + 14.5 * 30 + 900 / 7.422 + 150, "h0_65_m": 10 + 14.5 * 65
-            + 4225 / 7.422 + 325}
+            + 4225 / 7.422 + 325, "scheduled_drop_30_m": 8.0 * 30}
 
 
 def test_start_height_follows_the_forecast():
     g = load_gains()
     assert start_height_m(g, 30.0) == pytest.approx(EXPECTED["h0_30_m"])
     assert start_height_m(g, 65.0) == pytest.approx(EXPECTED["h0_65_m"])
+    assert start_height_m(g, 30.0, 20.0) == start_height_m(g, 30.0)  # the paper: one t_max
+
+
+def test_t_max_is_scheduled_on_the_drift():
+    g = load_gains()
+    g = dataclasses.replace(g, vertical=dataclasses.replace(g.vertical, t_max_drift_s=4.0))
+    assert start_height_m(g, 30.0, 8.0) == pytest.approx(EXPECTED["h0_30_m"])
+    assert start_height_m(g, 30.0, 10.0) == pytest.approx(
+        EXPECTED["h0_30_m"] - EXPECTED["scheduled_drop_30_m"])
 
 
 def test_faults_reach_the_plant():
