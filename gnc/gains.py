@@ -56,8 +56,10 @@ class VerticalGains:
     """[m/s^2] g_m, the onboard constant; plausible 0.1 - 30."""
     a_pr_m_s2: float = tunable(positive(range=(0.1, 100.0)), 5.5, 10.0, "vertical")
     """[m/s^2] A_pr, programmed apparent acceleration of intense braking; 0.1 - 100."""
-    h_k_m: float = tunable(nonnegative(range=(0.0, 1.0e4)), 4.0, 20.0, "vertical")
-    """[m] height at which intense braking ends; 0 - 10 km."""
+    h_k_m: float = tunable(nonnegative(range=(0.0, 1.0e4)), 5.0, 15.0, "vertical")
+    """[m] height at which intense braking ends; 0 - 10 km (tuned within the paper's 5-15 m, where
+    DVDM use ends, sec. 3.2: a full search free down to 4 m ended there and tilted past 7 deg at
+    contact on fresh cases)."""
     t_max_s: float = tunable(positive(range=(0.0, 600.0)), 3.0, 20.0, "vertical")
     """[s] duration of the first part of the withdrawal manoeuvre, from loop closure; <= 600."""
     t_max_drift_s: float = tunable(positive(range=(0.0, 600.0)), 1.0, 20.0, "vertical")

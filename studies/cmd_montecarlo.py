@@ -18,8 +18,8 @@ import sys
 from pathlib import Path
 
 from marsbrake.dynamics import load_vehicle
-from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.gains import load_gains
+from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.sim.campaign.config import N_MAX, CampaignConfig
 from marsbrake.sim.campaign.dispersions import load_dispersions
 from marsbrake.sim.campaign.executors import CLUSTER_TIMEOUT_S, ClusterLost, default_workers
@@ -39,8 +39,8 @@ from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
 # options that define a campaign: a resumed campaign takes them from its run directory
-_CONFIG_OPTIONS = ("gains", "vehicle", "navigation", "dispersions", "faults", "n", "seed", "selftest",
-                   "chunk_size")
+_CONFIG_OPTIONS = ("gains", "vehicle", "navigation", "dispersions", "faults", "n", "seed",
+                   "selftest", "chunk_size")
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
 WORKERS_MAX = 1024
 

@@ -35,7 +35,7 @@ from marsbrake.tuning.search_space import search_space
 
 BUDGETS = {  # evaluations, cases per candidate, verification cases clean / per fault class
     "quick": (120, 100, 400, 100),
-    "full": (900, 200, 2000, 2000),
+    "full": (600, 400, 2000, 2000),  # 200 cases a candidate overfit (docs/tuning.md)
 }
 SEED_DEFAULT = 2026
 VERIFY_SEED_OFFSET = 1_000_003

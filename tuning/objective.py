@@ -49,9 +49,11 @@ MAX_TILT_DEG = 25.0
 PENALTY_KG = 1.0e4
 """[kg] weight of one unit of normalised excess (a case 10 % over one limit, in 200 cases,
 costs 3.75 kg: more than any fuel a broken limit could save)."""
-MARGIN = 0.1
+MARGIN = 0.2
 """Share by which the search tightens each touchdown limit: a search on a few hundred cases
-that aims at the limits themselves breaks them on fresh cases (measured: 12 of 400, docs)."""
+that aims at the limits themselves breaks them on fresh cases (measured, docs/tuning.md: at 0 %,
+12 of 400 after a quick search; at 10 %, 5 of 2000 clean and 99 of 2000 chamber-weak after a
+full search on 200 cases)."""
 HUBER_DELTA = 0.05
 """Normalised excess below which the penalty is quadratic."""
 EXCESSES = ("vertical_speed", "horizontal_speed", "tilt", "fuel", "withdrawal", "max_tilt",

@@ -1,7 +1,8 @@
 """A campaign's configuration and its identity by content.
 
 :class:`CampaignConfig` holds the *objects* a campaign flies -- the gain set, the vehicle, the
-sensor models, the navigation settings and the dispersions -- never their paths. Its identity, :func:`config_hash`, is the
+sensor models, the navigation settings and the dispersions -- never their paths. Its identity,
+:func:`config_hash`, is the
 SHA-256 of their canonical text (:func:`marsbrake.tomlio.canonical`: TOML, field names, SI,
 exact floats) together with n, seed, faults, case model and limits. The same content read from
 two paths is the same campaign; a file rewritten in place is another one (docs/design.md, "One

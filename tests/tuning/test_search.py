@@ -18,7 +18,7 @@ from marsbrake.tuning.search_space import search_space, select, tunable_dimensio
 
 EXPECTED = {
     # the groups and what they hold
-    "vertical": 6 + 2 * 3,          # A_pr, h_k, t_max, V_cpc, dV0, T; S_vr, S_int x ip 9..11
+    "vertical": 7 + 2 * 3,  # A_pr, h_k, t_max (below, above Vn_min), V_cpc, dV0, T; S_vr, S_int x 3
     "horizontal": 3,                # kvn, its integral, F_max
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
     "lte": 3,
@@ -74,15 +74,15 @@ def test_excess_and_penalty_are_finite_and_named():
     lost = CaseOutcome.failed(2, "non-finite: state")
     assert case_excess(ok, lim).tolist() == [0.0] * len(EXCESSES)
     e = dict(zip(EXCESSES, case_excess(hard, lim)))
-    # 3.6 m/s against 0.9 x 3 m/s; 30 deg against 25 deg (not tightened)
-    assert e["vertical_speed"] == pytest.approx(3.6 / 2.7 - 1)
+    # 3.6 m/s against 0.8 x 3 m/s (MARGIN 0.2); 30 deg against 25 deg (not tightened)
+    assert e["vertical_speed"] == pytest.approx(3.6 / 2.4 - 1)
     assert e["max_tilt"] == pytest.approx(0.2)
     assert dict(zip(EXCESSES, case_excess(lost, lim)))["flight"] == 1.0
     ev = evaluate_outcomes([ok, hard, lost], lim, fuel_fallback_kg=105.0)
     assert math.isfinite(ev.objective)
     assert ev.fuel_mean_kg == pytest.approx((80 + 80 + 105) / 3)
-    # penalty: 1e4 kg x mean of (huber(1/3) + huber(0.2) | 0 | huber(1) = 0.975)
-    assert ev.penalty_kg == pytest.approx(1e4 * ((1 / 3 - 0.025) + 0.175 + 0.975) / 3)
+    # penalty: 1e4 kg x mean of (huber(1/2) + huber(0.2) | 0 | huber(1) = 0.975)
+    assert ev.penalty_kg == pytest.approx(1e4 * ((1 / 2 - 0.025) + 0.175 + 0.975) / 3)
     assert ev.worst_excess["flight"] == 1.0 and ev.n_success == 1
 
 
