@@ -108,10 +108,12 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
     proc = _tune(tmp_path, *TINY, "--verify-n", "4", "--verify-fault-n", "0", "--out", "g/t.toml")
     t_end = time.time() + 120
     while time.time() < t_end and proc.poll() is None:
-        if hist.exists() and len(hist.read_text().splitlines()) >= 2 + 3:
+        if hist.exists() and len(hist.read_text().splitlines()) >= 2 + 1:
             break
         time.sleep(0.05)
-    # 60 cases a candidate (~0.3 s each on 2 workers): the search is still running here
+    # the base set's row is written alone; the first CMA-ES population (6 x 60 cases, ~2 s on 2
+    # workers) is in flight: the search is still running here, several populations from its end
+    # (on a loaded machine, waiting for 3 rows let the search finish first: exit 0)
     assert proc.poll() is None, "the search ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
@@ -119,7 +121,7 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
     assert len(err.strip().splitlines()) == 1 and "--resume" in err
     assert not (tmp_path / "g").exists() or not any((tmp_path / "g").iterdir())
     rows_before = hist.read_text().splitlines()
-    assert 2 + 3 <= len(rows_before) < 2 + 12
+    assert 2 + 1 <= len(rows_before) < 2 + 12
     # a recorded candidate outside its bounds is bad input, named, before any flight
     bad = tmp_path / "bad.csv"
     head, cols = rows_before[0], rows_before[1].split(",")
