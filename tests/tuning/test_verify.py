@@ -93,10 +93,21 @@ def test_bad_gain_files_exit_2_naming_the_key_before_any_flight(tmp_path, capsys
         assert not (tmp_path / "runs").exists()
 
 
+def _interruptible() -> None:
+    """In the child before exec: SIGINT as a shell leaves it (default action, not blocked).
+
+    A child inherits an ignored SIGINT, and a non-interactive shell starts its background jobs
+    with SIGINT ignored (POSIX): a test run started that way (``nohup ... &``) saw the tune run
+    to its end through the Ctrl-C, exit 0.
+    """
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _tune(tmp: Path, *extra: str) -> subprocess.Popen:
     argv = [sys.executable, "-m", "marsbrake.studies.cli", "tune", *extra, "--no-progress"]
     return subprocess.Popen(argv, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=_interruptible)
 
 
 TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--cases", "60",
@@ -113,7 +124,6 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
         time.sleep(0.05)
     # the base set's row is written alone; the first CMA-ES population (6 x 60 cases, ~2 s on 2
     # workers) is in flight: the search is still running here, several populations from its end
-    # (on a loaded machine, waiting for 3 rows let the search finish first: exit 0)
     assert proc.poll() is None, "the search ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
