@@ -19,6 +19,22 @@ if TYPE_CHECKING:
     from .flight import Landing
 
 
+
+def save_png(fig, path: str | Path, dpi: int) -> None:
+    """Write ``fig`` to ``path`` through a temporary file and a rename, then close it.
+
+    A figure is never half written, whatever interrupts the write.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.png")
+    try:
+        fig.savefig(tmp, dpi=dpi, format="png")
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+
 def plot_profile(landing: Landing, ax=None):
     """Draw height, descent and horizontal speed against time onto ``ax``; return ``ax``."""
     if ax is None:
@@ -92,8 +108,4 @@ def plot_landing(result: Landing, path: str | Path, title: str = "") -> None:
         a.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    tmp.replace(path)
+    save_png(fig, path, dpi=90)

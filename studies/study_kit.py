@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from marsbrake.sim.campaign.statistics import json_safe
+from marsbrake.sim.plots import save_png
 from marsbrake.studies.errors import EXIT_NO_SOLUTION
 from marsbrake.tomlio import atomic_write_text
 
@@ -89,13 +90,8 @@ def write_png(path: Path, draw: Callable[[Path], None]) -> None:
 
 
 def save_figure(fig, dpi: int = 110) -> Callable[[Path], None]:
-    """Return a ``draw(path)`` that saves a matplotlib ``Figure`` (and closes it with pyplot)."""
-    def draw(path: Path) -> None:
-        fig.savefig(path, dpi=dpi, format="png")
-        with contextlib.suppress(Exception):
-            import matplotlib.pyplot as plt
-            plt.close(fig)
-    return draw
+    """Return a ``draw(path)`` that saves a matplotlib ``Figure`` (and closes it)."""
+    return lambda path: save_png(fig, path, dpi)
 
 
 class StudyOutputs:

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from marsbrake.sim.plots import save_png
+
 MODE_COLOURS = {"8": "#bbbbbb", "9": "#4c72b0", "10": "#55a868", "11": "#c44e52"}
 
 
@@ -87,8 +89,7 @@ def plot_ratio_map(rows: list[dict[str, Any]], path: str | Path, title: str = ""
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def _label(r: dict[str, Any]) -> str:
@@ -135,8 +136,7 @@ def plot_phases(rows: list[dict[str, Any]], path: str | Path, title: str = "") -
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def phases_path(path: str | Path) -> Path:

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from marsbrake.dynamics import layout, tilt_rad
+from marsbrake.sim.plots import save_png
 
 from .ipopt_3dof import ReferenceSolution
 
@@ -62,9 +63,7 @@ def plot_reference(ref: ReferenceSolution, path: str | Path, title: str = "") ->
     fig.suptitle(title or f"{ref.model} fuel-optimal reference: {ref.fuel_kg:.2f} kg, "
                  f"tf {ref.tf_s:.2f} s")
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def plot_convergence(rows: list[dict[str, float]], path: str | Path, ax=None):
@@ -100,7 +99,5 @@ def plot_convergence(rows: list[dict[str, float]], path: str | Path, ax=None):
     ax.legend()
     if own:
         fig.tight_layout()
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save_png(fig, path, dpi=110)
     return ax
