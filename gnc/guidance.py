@@ -7,7 +7,8 @@ that height):
 * engine-start forecast: ``h_tr = h_k + (t_max + dt_tr) |Vr| + 0.5 Vr^2 / (A_pr - g_m)`` and
   ``dt_tr = (h - h_tr) / |Vr|``; "Start" (ip 6 -> 7) when dt_tr < 0 on ``forecast_cycles`` cycles;
   t_max is ``t_max_drift_s`` when the drift exceeds Vn_min (no withdrawal: a scheduled gain, the
-  paper's law when it equals ``t_max_s``);
+  paper's law when it equals ``t_max_s``), or ``drift_null_factor`` times the constant-rate time
+  the drift needs (:func:`drift_null_time_s`) if that is longer (the paper's law: factor 0);
 * intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
   ``dt_it = (h - h_it) / |Vr|``; ip 9 -> 10 when dt_it < 0;
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
@@ -34,6 +35,7 @@ import numpy as np
 from .gains_array import (
     D_TCD_MAX,
     D_TCD_MIN,
+    H_F_MAX,
     H_VN_MIN,
     S_DEL,
     S_INT,
@@ -43,6 +45,7 @@ from .gains_array import (
     V_A_PR,
     V_CPC,
     V_DEL_WARMUP,
+    V_DRIFT_NULL,
     V_DV0,
     V_DV_T,
     V_FORECAST,
@@ -77,14 +80,29 @@ def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
 
 
 @flight_function
+def drift_null_time_s(g, vr_m_s, drift_m_s):
+    """[s] constant-rate descent the drift needs: what intense braking cannot null, at g_m tan F.
+
+    Intense braking from ``|Vr|`` lasts ``|Vr| / (A_pr - g_m)`` and, tilted by F_max, nulls
+    ``A_pr tan F_max`` times that of the drift; the rest is nulled before it, where the thrust
+    holds the weight, at ``g_m tan F_max``.
+    """
+    tan_f = math.tan(g[H_F_MAX])
+    nulled_braking = g[V_A_PR] * tan_f * abs(vr_m_s) / (g[V_A_PR] - g[V_G])
+    return max(drift_m_s - nulled_braking, 0.0) / (g[V_G] * tan_f)
+
+
+@flight_function
 def engine_start_height(g, vr_m_s, drift_m_s):
     """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``.
 
     ``drift_m_s`` [m/s] the horizontal speed: above Vn_min no withdrawal is flown and t_max is
-    ``t_max_drift_s``.
+    ``t_max_drift_s``, or ``drift_null_factor`` times :func:`drift_null_time_s` if longer.
     """
     speed = max(abs(vr_m_s), 1e-3)
-    t_max = g[V_T_MAX_DRIFT] if drift_m_s > g[H_VN_MIN] else g[V_T_MAX]
+    t_max = g[V_T_MAX]
+    if drift_m_s > g[H_VN_MIN]:
+        t_max = max(g[V_T_MAX_DRIFT], g[V_DRIFT_NULL] * drift_null_time_s(g, speed, drift_m_s))
     return (g[V_H_K] + (t_max + (g[V_WARMUP] + g[V_OPEN_LOOP])) * speed
             + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G]))
 

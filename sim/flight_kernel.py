@@ -93,8 +93,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     """Fly one landing into ``out`` (layout ``R_*``); the last and the contact TMI rows.
 
     ``x0`` initial state, ``p`` (1, NP) plant parameters, ``c`` plant constants, ``cs`` case
-    scalars (``P_*``), ``ip``/``vp``/``feet`` IMU, DVDM and feet parameters, ``outages`` and
-    ``chatter`` fault windows, then the onboard state (:class:`gnc.onboard.OnboardState`), the
+    scalars (``P_*``), ``ip``/``vp``/``feet`` IMU, DVDM and feet parameters, ``outages`` fault
+    windows (beam, t from separation) and ``chatter`` bands (leg, true height), then the onboard state (:class:`gnc.onboard.OnboardState`), the
     noise rows, and the recording arrays (``rec_tm`` (n, T_SIZE), ``rec_truth`` (n, N_TRUTH);
     zero rows: no recording).
     """
@@ -159,15 +159,16 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
                     blocked = True
             s_beam, s_valid = beam, lock and not blocked
             beam = (beam + 1) % 3
-        near = height(x, gx, gy) < 20.0
+        h_true = height(x, gx, gy)
+        near = h_true < 20.0
         if near:
             foot_heights(x, feet, gx, gy, heights)
             for i in range(4):
                 touch[2 * i] = touch[2 * i + 1] = 1.0 if heights[i] <= cs[P_TRIGGER] else 0.0
         else:
             touch[:] = 0.0
-        for j in range(chatter.shape[0]):  # a spurious "contact" of one sensor
-            if _in(chatter[j, 1], t_rel, chatter[j, 2]):
+        for j in range(chatter.shape[0]):  # a spurious "contact" of one sensor, in height bands
+            if _in(chatter[j, 1], h_true, chatter[j, 2]):
                 touch[2 * int(chatter[j, 0])] = 1.0
         onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
                       s_vel, s_valid, touch, dt, cmd)

@@ -3,8 +3,11 @@
 Every fault can be selected alone or with others (``all`` selects every one). A case draws its
 :class:`FaultDraw` from its own generator; every fault is always drawn and the unselected ones
 are then cleared, so that the draw of one fault does not depend on which others are selected.
-Times are in seconds from casing separation. The closed loop maps a draw onto the sensors and
-the plant; what the onboard software then does is measured, it must not crash.
+Times are in seconds from casing separation; touch-sensor chatter is drawn in true height, so
+that every gain set meets it at the same place whatever its flight takes (a faster set would
+otherwise meet time windows below its DVDM cut-off, where "Stop" is armed). The closed loop maps
+a draw onto the sensors and the plant; what the onboard software then does is measured, it must
+not crash.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ FAULTS: dict[str, str] = {
                       "(Schiaparelli, 2016): a saturated channel reads the limit",
     "lte-stuck": "one stabilisation engine (LTE) stuck closed",
     "chamber-weak": "one braking-engine chamber 10 % weak",
-    "touch-chatter": "spurious touch-sensor transitions before DVDM use ends",
+    "touch-chatter": "spurious touch-sensor contacts before DVDM use ends (1-3 bands of "
+                     "0.5-5 m of true height within 20-600 m)",
 }
 FAULT_NAMES = tuple(FAULTS)
 N_DVDM_BEAMS = 3          # the DVDM of dynamics/sensors.py: the current beam + the two previous
@@ -35,8 +39,12 @@ N_LEGS = 4
 IMU_SATURATION_LIMIT_RAD_S = math.radians(5.0)  # below the 7 deg/s of separation: it bites
 WEAK_CHAMBER_SCALE = 0.9
 DVDM_LOST_HEIGHT_RANGE_M = (15.0, 150.0)  # lost above the 10 m cut-off, or it changes nothing
+# chatter bands: above the 20 m where a foot can first touch (sim.flight_kernel) and the 15 m
+# highest DVDM cut-off, below the 600 m every campaign case starts above
+CHATTER_HEIGHT_RANGE_M = (20.0, 600.0)
+CHATTER_BAND_M = (0.5, 5.0)
 
-Window = tuple[int, float, float]  # (index, t_start_s, t_end_s)
+Window = tuple[int, float, float]  # (index, t_start_s, t_end_s) or (leg, h_low_m, h_high_m)
 
 
 def parse_faults(text: str | None) -> tuple[str, ...]:
@@ -84,7 +92,8 @@ class FaultDraw:
     weak_chamber, weak_chamber_scale
         Index 0..3 of the weak chamber and its thrust factor; ``-1`` and 1.0.
     touch_chatter
-        (leg, t_start_s, t_end_s) spurious "contact" windows of a touch sensor; ``()``.
+        (leg, h_low_m, h_high_m) bands of true height in which a leg's first touch sensor reads
+        "contact"; ``()``.
     """
 
     names: tuple[str, ...] = ()
@@ -122,7 +131,7 @@ class FaultDraw:
         if self.weak_chamber >= 0:
             parts.append(f"chamber-weak={self.weak_chamber}x{self.weak_chamber_scale:g}")
         if self.touch_chatter:
-            parts.append("touch-chatter=" + " ".join(_window(w) for w in self.touch_chatter))
+            parts.append("touch-chatter=" + " ".join(_window(w) + "m" for w in self.touch_chatter))
         return "; ".join(parts)
 
 
@@ -130,13 +139,13 @@ def _window(w: Window) -> str:
     return f"{w[0]}@{w[1]:.3f}-{w[2]:.3f}"
 
 
-def _windows(rng: np.random.Generator, n_max: int, n_index: int, t_max_s: float,
-             d_min_s: float, d_max_s: float) -> tuple[Window, ...]:
+def _windows(rng: np.random.Generator, n_max: int, n_index: int, start: tuple[float, float],
+             length: tuple[float, float]) -> tuple[Window, ...]:
     """Draw 1..n_max windows, always consuming the same number of random values."""
     count = 1 + int(rng.integers(n_max))
     idx = rng.integers(n_index, size=n_max)
-    start = rng.uniform(0.0, t_max_s, size=n_max)
-    dur = rng.uniform(d_min_s, d_max_s, size=n_max)
+    start = rng.uniform(start[0], start[1], size=n_max)
+    dur = rng.uniform(length[0], length[1], size=n_max)
     rows = sorted((int(i), float(s), float(s + d)) for i, s, d in
                   zip(idx[:count], start[:count], dur[:count]))
     return tuple(rows)
@@ -162,10 +171,12 @@ def draw_faults(names: tuple[str, ...], rng: np.random.Generator) -> FaultDraw:
         raise ConfigError("faults", f"unknown fault {sorted(unknown)[0]!r}")
     # draw all, in a fixed order, then keep the selected ones
     # windows within the first 20 s after separation: most landings take 20-35 s
-    outages = _windows(rng, 3, N_DVDM_BEAMS, 20.0, 0.2, 2.0)
+    outages = _windows(rng, 3, N_DVDM_BEAMS, (0.0, 20.0), (0.2, 2.0))
     lost_beam, lost_t = int(rng.integers(N_DVDM_BEAMS)), float(rng.uniform(0.0, 15.0))
     lte, chamber = int(rng.integers(N_LTE)), int(rng.integers(N_CHAMBERS))
-    chatter = _windows(rng, 3, N_LEGS, 20.0, 0.01, 0.2)
+    chatter = _windows(rng, 3, N_LEGS, (CHATTER_HEIGHT_RANGE_M[0],
+                                        CHATTER_HEIGHT_RANGE_M[1] - CHATTER_BAND_M[1]),
+                       CHATTER_BAND_M)
     lost_height = float(rng.uniform(*DVDM_LOST_HEIGHT_RANGE_M))  # last: earlier draws unchanged
     on = set(names)
     kw: dict = {"names": tuple(n for n in FAULT_NAMES if n in on)}

@@ -32,8 +32,8 @@ TILT_LAG_S = 0.3         # attitude response to a tilt command, times the drive-
 RANGE_SIGMA_M, VEL_SIGMA_M_S = 0.5, 0.1
 
 
-def _active(windows: tuple, t: float) -> bool:
-    return any(w[1] <= t < w[2] for w in windows)
+def _active(windows: tuple, x: float) -> bool:
+    return any(w[1] <= x < w[2] for w in windows)
 
 
 def selftest_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
@@ -80,8 +80,8 @@ def selftest_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
         tilt_cap = TILT_MAX_RAD if h_nav > H_FINAL_M else math.radians(3.0)
         tilt_cmd = max(-tilt_cap, min(tilt_cap, math.atan2(ax_cmd, max(az_cmd, 0.1))))
         thrust = min(max(m * math.hypot(az_cmd, ax_cmd), t_min), t_max)
-        # touch sensors are armed at the DVDM cut-off; chatter then stops the engine
-        if 11 in modes and _active(f.touch_chatter, t):
+        # touch sensors are armed at the DVDM cut-off; chatter (in height bands) then stops it
+        if 11 in modes and _active(f.touch_chatter, h):
             engine_on = False
         if m <= m_dry:
             engine_on, cause = False, cause or "fuel-exhausted"

@@ -107,6 +107,11 @@ def test_fault_parsing_and_draws():
     assert full.weak_chamber in range(4) and full.weak_chamber_scale == 0.9
     assert full.lte_stuck in range(8) and 15.0 <= full.dvdm_lost_above_m <= 150.0
     assert 1 <= len(full.dvdm_outages) <= 3 and all(w[1] < w[2] for w in full.dvdm_outages)
+    # chatter in true-height bands above the 20 m where a foot can first touch and the highest
+    # DVDM cut-off (15 m): before "Stop" is armed for every gain set
+    assert 1 <= len(full.touch_chatter) <= 3
+    assert all(20.0 <= w[1] < w[2] <= 600.0 and 0.5 <= w[2] - w[1] <= 5.0
+               for w in full.touch_chatter)
     assert "," not in full.as_record() and "\n" not in full.as_record()
     # one fault alone draws the same as within "all"
     alone = draw_faults(("lte-stuck",), np.random.default_rng(3))

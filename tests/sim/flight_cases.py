@@ -166,7 +166,8 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
         SENSORS.touch, trigger_height_m=0.4))
     light = dataclasses.replace(VEHICLE, mass=dataclasses.replace(
         VEHICLE.mass, propellant_mass_kg=40.0))
-    chatter = FaultDraw(names=("touch-chatter",), touch_chatter=((1, 24.9, 25.0),))
+    # a band below the DVDM cut-off, where "Stop" is armed (a campaign draws them above 20 m)
+    chatter = FaultDraw(names=("touch-chatter",), touch_chatter=((1, 3.0, 3.2),))
     still = sep.with_state(drift_m_s=0.0, body_rate_B_rad_s=(-0.1, 0, 0))
     slow_roll = dataclasses.replace(sep, body_rate_B_rad_s=(0.02, 0.05, 0.0))
     return {

@@ -7,6 +7,8 @@ import pytest
 
 from marsbrake.dynamics import layout
 from marsbrake.gnc.gains import load_gains
+from marsbrake.gnc.gains_array import pack_gains
+from marsbrake.gnc.guidance import drift_null_time_s
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
 from marsbrake.sim.campaign.case import fly_case, plant_parameters, start_height_m
 from marsbrake.sim.campaign.faults import FaultDraw
@@ -16,8 +18,14 @@ from marsbrake.sim.campaign.faults import FaultDraw
 # h_tr = 10 + 14.5 V + V^2 / (2 * 3.711), plus 5 s of parachute descent
 # With t_max scheduled on the drift (t_max_drift_s = 4 s above Vn_min = 8 m/s) the forecast at
 # 10 m/s of drift is (12 - 4) |Vr| lower; at 8 m/s (not above Vn_min) it is the paper's.
+# The drift-nulling floor at 30 m/s down and 25 m/s of drift (paper A_pr = 7.422, g_m = 3.711,
+# F_max = 15 deg): intense braking nulls 7.422 tan 15 * 30 / 3.711 = 16.077 m/s, the other
+# 8.923 m/s take 8.923 / (3.711 tan 15) = 8.974 s; with factor 1 that floor replaces the 4 s.
+TAN15 = 0.2679491924311227
+NULL_S = (25.0 - 7.422 * TAN15 * 30.0 / 3.711) / (3.711 * TAN15)
 EXPECTED = {"h0_30_m": 10 + 14.5 * 30 + 900 / 7.422 + 150, "h0_65_m": 10 + 14.5 * 65
-            + 4225 / 7.422 + 325, "scheduled_drop_30_m": 8.0 * 30}
+            + 4225 / 7.422 + 325, "scheduled_drop_30_m": 8.0 * 30,
+            "null_s": 8.974, "null_drop_30_m": (12.0 - NULL_S) * 30}
 
 
 def test_start_height_follows_the_forecast():
@@ -32,6 +40,19 @@ def test_t_max_is_scheduled_on_the_drift():
     g = dataclasses.replace(g, vertical=dataclasses.replace(g.vertical, t_max_drift_s=4.0))
     assert start_height_m(g, 30.0, 8.0) == pytest.approx(EXPECTED["h0_30_m"])
     assert start_height_m(g, 30.0, 10.0) == pytest.approx(
+        EXPECTED["h0_30_m"] - EXPECTED["scheduled_drop_30_m"])
+
+
+def test_t_max_has_a_floor_from_the_drift_to_null():
+    g = load_gains()
+    assert drift_null_time_s(pack_gains(g), -30.0, 25.0) == pytest.approx(EXPECTED["null_s"],
+                                                                          abs=5e-4)
+    assert drift_null_time_s(pack_gains(g), -30.0, 12.0) == 0.0  # braking nulls it all
+    v = dataclasses.replace(g.vertical, t_max_drift_s=4.0, drift_null_factor=1.0)
+    g = dataclasses.replace(g, vertical=v)
+    assert start_height_m(g, 30.0, 25.0) == pytest.approx(
+        EXPECTED["h0_30_m"] - EXPECTED["null_drop_30_m"])
+    assert start_height_m(g, 30.0, 10.0) == pytest.approx(  # floor 0 s: the 4 s hold
         EXPECTED["h0_30_m"] - EXPECTED["scheduled_drop_30_m"])
 
 

@@ -18,7 +18,8 @@ from marsbrake.tuning.search_space import search_space, select, tunable_dimensio
 
 EXPECTED = {
     # the groups and what they hold
-    "vertical": 7 + 2 * 3,  # A_pr, h_k, t_max (below, above Vn_min), V_cpc, dV0, T; S_vr, S_int x 3
+    # A_pr, h_k, t_max (below, above Vn_min, drift floor), V_cpc, dV0, T; S_vr, S_int x 3
+    "vertical": 8 + 2 * 3,
     "horizontal": 3,                # kvn, its integral, F_max
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
     "lte": 3,
