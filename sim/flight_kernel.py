@@ -94,9 +94,9 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
 
     ``x0`` initial state, ``p`` (1, NP) plant parameters, ``c`` plant constants, ``cs`` case
     scalars (``P_*``), ``ip``/``vp``/``feet`` IMU, DVDM and feet parameters, ``outages`` fault
-    windows (beam, t from separation) and ``chatter`` bands (leg, true height), then the onboard state (:class:`gnc.onboard.OnboardState`), the
-    noise rows, and the recording arrays (``rec_tm`` (n, T_SIZE), ``rec_truth`` (n, N_TRUTH);
-    zero rows: no recording).
+    windows (beam, t from separation) and ``chatter`` bands (leg, true height), then the
+    onboard state (:class:`gnc.onboard.OnboardState`), the noise rows, and the recording arrays
+    (``rec_tm`` (n, T_SIZE), ``rec_truth`` (n, N_TRUTH); zero rows: no recording).
     """
     if g[0] != LAYOUT_ID:
         out[R_STATUS] = STATUS_STALE

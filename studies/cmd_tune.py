@@ -7,9 +7,11 @@ candidate is a row of the history CSV (``--history``, default ``runs/tune/NAME-h
 from which ``--resume HISTORY`` continues an interrupted search to the same result (the search
 options come from the history). The best set is written to ``runs/tune/NAME-best.toml``
 (unverified), then verified beside the base set on fresh cases (another seed): clean, and each
-fault class alone. It is exported to ``--out`` (atomically) only when no clean case fails and no
-fault class does worse than the base set; else exit 1, naming what failed. Every input and
-output path is checked before the first flight (exit 2, one line).
+fault class alone. ``--start FILE`` starts the search from another set (a warm start: the best of
+an earlier search, say); the gains not searched are then the start set's, and the verification
+still compares with the base set. It is exported to ``--out`` (atomically) only when no clean
+case fails and no fault class does worse than the base set; else exit 1, naming what failed.
+Every input and output path is checked before the first flight (exit 2, one line).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from marsbrake.sim.campaign.store import versions
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_verify import check_campaign_options
 from marsbrake.studies.errors import Interrupted, UsageError
+from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap, verify
 from marsbrake.tuning.objective import EXCESSES, CampaignObjective, Evaluation
 from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
@@ -53,10 +56,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "candidates")
     parser.add_argument("--cases", type=int, metavar="N", help="cases per candidate")
     parser.add_argument("--faults", metavar="LIST", help="faults in the search's cases")
+    parser.add_argument("--fault-share", type=float, metavar="F", dest="fault_share",
+                        help="share of the search's cases flown with --faults, the rest clean "
+                             "(default 1)")
     parser.add_argument("--seed", type=int, metavar="S",
                         help=f"seed of the search's cases and of the optimiser "
                              f"(default {SEED_DEFAULT})")
     parser.add_argument("--gains", metavar="FILE", help="base gain set (default: paper)")
+    parser.add_argument("--start", metavar="FILE",
+                        help="start the search from this gain set (default: the base set); the "
+                             "verification still compares with the base set")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="K", help="local worker processes")
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://HOST:PORT")
@@ -91,15 +100,25 @@ def _search_meta(args: argparse.Namespace) -> dict:
             raise UsageError(f"--cases must be within [1, 100000], got {args.cases}")
         cases = args.cases
     base = load_gains(checks.input_file("--gains", args.gains))
-    return {"params": args.params or "all", "optimizer": args.optimizer or "cma",
+    meta = {"params": args.params or "all", "optimizer": args.optimizer or "cma",
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
             "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
+    if args.fault_share is not None:
+        if not 0.0 <= args.fault_share <= 1.0:
+            raise UsageError(f"--fault-share must be within [0, 1], got {args.fault_share}")
+        if not meta["faults"]:
+            raise UsageError("--fault-share needs --faults")
+        meta["fault_share"] = args.fault_share
+    if args.start is not None:
+        meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
+                                                                            args.start)))
+    return meta
 
 
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
-                         "history") if getattr(args, o) is not None]
+                         "start", "fault_share", "history") if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
                          f"{', '.join('--' + g for g in given)}")
@@ -123,8 +142,13 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix != ".toml":
         raise UsageError(f"--out {out}: must name a .toml gain file")
     meta = _resume_meta(args) if args.resume else _search_meta(args)
+    share = meta.get("fault_share", 1.0)
+    if not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
+        raise ConfigError("history.fault_share", f"must be a number within [0, 1], got {share!r}")
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
-    space = search_space(base, meta["params"])
+    start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
+             if meta.get("start_gains") else base)
+    space = search_space(start, meta["params"])
     settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]))
     quick = BUDGETS.get(meta["budget"], BUDGETS["quick"])
     n_verify = quick[2] if args.verify_n is None else args.verify_n
@@ -139,22 +163,24 @@ def run(args: argparse.Namespace) -> int:
     for row in history.rows:  # a recorded candidate must still be a legal gain set
         space.check_values({k: row.get(f"gain.{k}", float("nan")) for k in space.names})
     config = CampaignConfig(n=int(meta["cases"]), seed=settings.seed,
-                            faults=tuple(meta["faults"]), gains=base)
+                            faults=tuple(meta["faults"]), gains=start)
     t0 = time.perf_counter()
     try:
-        with CampaignObjective(space, config, args.workers, args.scheduler) as objective:
-            result = run_search(objective, space.to_unit(base), settings, history,
+        with CampaignObjective(space, config, args.workers, args.scheduler,
+                               float(share)) as objective:
+            result = run_search(objective, space.to_unit(start), settings, history,
                                 progress=not args.no_progress,
                                 status=lambda: f"{objective.landings_per_s:.0f} landings/s")
             rate, landings = objective.landings_per_s, objective.landings
         search_s = time.perf_counter() - t0
         best = snap(space.from_unit(result.best_u, name=out.stem))
-        base_row = history.rows[0]
+        start_row = history.rows[0]
+        start_label = "start set" if start is not base else "base set"
         print(f"search: {result.n_evaluations} candidates ({result.n_replayed} from the history)"
               f" x {config.n} cases, {landings} landings flown in {search_s:.1f} s, "
               f"{rate:.0f} landings/s")
-        print(f"objective: base set {base_row['objective']:.3f} kg (fuel mean "
-              f"{base_row['fuel_mean_kg']:.2f} kg), best {result.best.objective:.3f} kg (fuel "
+        print(f"objective: {start_label} {start_row['objective']:.3f} kg (fuel mean "
+              f"{start_row['fuel_mean_kg']:.2f} kg), best {result.best.objective:.3f} kg (fuel "
               f"mean {result.best.columns()['fuel_mean_kg']:.2f} kg), same {config.n} cases")
         tomlio.atomic_write_text(best_path, tomlio.dumps(best, "unverified best candidate of "
                                                          f"the search in {history_path}"))
@@ -190,10 +216,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"fails: {p}")
         print(f"not exported: the best candidate is in {best_path}")
         return 1
-    search = {**{k: v for k, v in meta.items() if k != "base_gains"},
-              "base_gains": base.name, "candidates": result.n_evaluations,
-              "objective_best_kg": result.best.objective,
-              "objective_base_kg": base_row["objective"], "verify_seed": vseed,
+    search = {**{k: v for k, v in meta.items() if k not in ("base_gains", "start_gains")},
+              "base_gains": base.name, "start_gains": start.name,
+              "candidates": result.n_evaluations, "objective_best_kg": result.best.objective,
+              "objective_start_kg": start_row["objective"], "verify_seed": vseed,
               "search_campaign_hash": config.hash, "bounds": space.bounds_table(),
               "versions": {**versions(), "cma": metadata.version("cma")},
               "history": str(history_path)}

@@ -136,11 +136,15 @@ def evaluate_outcomes(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits,
                           EXCESSES, excess.max(axis=0) if len(outcomes) else [0.0] * 7)})
 
 
-def _population_case(gain_sets: tuple[GainSet, ...], n_cases: int, config: CampaignConfig,
-                     case_id: int) -> CaseOutcome:
-    """Case function of a whole population: case ``k n + j`` is case ``j`` of candidate ``k``."""
+def _population_case(gain_sets: tuple[GainSet, ...], n_cases: int, n_clean: int,
+                     config: CampaignConfig, case_id: int) -> CaseOutcome:
+    """Case function of a whole population: case ``k n + j`` is case ``j`` of candidate ``k``.
+
+    Cases ``j < n_clean`` fly without the config's faults (a search on clean and faulty cases).
+    """
     k, j = divmod(case_id, n_cases)
-    own = dataclasses.replace(config, gains=gain_sets[k], n=n_cases)
+    own = dataclasses.replace(config, gains=gain_sets[k], n=n_cases,
+                              faults=() if j < n_clean else config.faults)
     return dataclasses.replace(fly_case(own, j), case_id=case_id)
 
 
@@ -159,11 +163,17 @@ class CampaignObjective:
         and limits (its gains are replaced by each candidate's).
     workers, scheduler
         Local worker processes, or the address of a Dask scheduler.
+    fault_share
+        Share of the cases flown with ``base.faults`` (the first ``n - round(share n)`` cases
+        fly clean): a search that sees only faulty cases does not aim at the clean ones.
     """
 
     def __init__(self, space: SearchSpace, base: CampaignConfig, workers: int | None = None,
-                 scheduler: str | None = None):
+                 scheduler: str | None = None, fault_share: float = 1.0):
+        if not 0.0 <= fault_share <= 1.0:
+            raise ValueError(f"fault_share must be within [0, 1], got {fault_share}")
         self.space, self.base = space, base
+        self.n_clean = base.n - round(fault_share * base.n) if base.faults else base.n
         self.workers, self.scheduler = workers, scheduler
         self.fuel_fallback_kg = base.vehicle.mass.wet_mass_kg * base.limits.fuel_fraction_max
         self.landings = 0
@@ -203,7 +213,7 @@ class CampaignObjective:
             return []
         n = self.base.n
         master = dataclasses.replace(self.base, n=n * len(gain_sets))
-        fn = functools.partial(_population_case, tuple(gain_sets), n)
+        fn = functools.partial(_population_case, tuple(gain_sets), n, self.n_clean)
         got: dict[int, CaseOutcome] = {}
 
         def on_done(outcomes: list[CaseOutcome]) -> None:

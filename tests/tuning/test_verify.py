@@ -3,6 +3,7 @@ bad input exits 2 before any flight, an interrupted tune writes no gain file and
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import signal
 import subprocess
@@ -15,8 +16,11 @@ import pytest
 
 from marsbrake import tomlio
 from marsbrake.gnc.gains import gains_dir, load_gains
+from marsbrake.sim.campaign import CampaignConfig
+from marsbrake.sim.campaign.case import fly_case
 from marsbrake.studies.cli import main
 from marsbrake.tuning.export import export, snap
+from marsbrake.tuning.objective import _population_case
 from marsbrake.tuning.search_space import search_space
 
 EXPECTED = {
@@ -83,7 +87,8 @@ def test_bad_gain_files_exit_2_naming_the_key_before_any_flight(tmp_path, capsys
     monkeypatch.chdir(tmp_path)
     for name, (path, key) in _bad_files(tmp_path).items():
         for argv in (["verify", str(path), "--json", "v.json"],
-                     ["tune", "--gains", str(path), "--out", "g/x.toml"]):
+                     ["tune", "--gains", str(path), "--out", "g/x.toml"],
+                     ["tune", "--start", str(path), "--out", "g/x.toml"]):
             t0 = time.perf_counter()
             assert main(argv) == EXPECTED["exit_bad_input"], (name, argv)
             err = capsys.readouterr().err.strip().splitlines()
@@ -91,6 +96,48 @@ def test_bad_gain_files_exit_2_naming_the_key_before_any_flight(tmp_path, capsys
             assert time.perf_counter() - t0 < 5.0  # nothing flew
         assert not (tmp_path / "v.json").exists() and not (tmp_path / "g").exists()
         assert not (tmp_path / "runs").exists()
+
+
+def test_fault_share_needs_faults_and_a_share(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for extra, rule in ((["--fault-share", "0.5"], "needs --faults"),
+                        (["--faults", "chamber-weak", "--fault-share", "1.5"], "within [0, 1]"),
+                        (["--faults", "chamber-weak", "--fault-share", "nan"], "within [0, 1]")):
+        assert main(["tune", *extra, "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--fault-share" in err[0] and rule in err[0], err
+    assert not (tmp_path / "g").exists() and not (tmp_path / "runs").exists()
+
+
+def test_mixed_search_flies_its_first_cases_clean():
+    # fault_share 0.5 of 4 cases: cases 0, 1 clean, 2, 3 with the fault; the same case drawn
+    # alone with and without the fault is the second computation
+    paper = load_gains()
+    faulty = CampaignConfig(n=4, seed=11, faults=("chamber-weak",), gains=paper)
+    clean = dataclasses.replace(faulty, faults=())
+    for j, config in ((1, clean), (2, faulty)):
+        mixed = _population_case((paper,), 4, 2, faulty, j)
+        alone = fly_case(config, j)
+        assert (mixed.fuel_kg, mixed.vertical_speed_m_s) == (alone.fuel_kg,
+                                                              alone.vertical_speed_m_s)
+    assert fly_case(faulty, 1).fuel_kg != fly_case(clean, 1).fuel_kg  # the fault shows
+
+
+def test_warm_start_searches_from_the_start_set(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    paper = load_gains()
+    start = dataclasses.replace(paper, name="warm", vertical=dataclasses.replace(
+        paper.vertical, t_max_s=9.0, h_k_m=7.0))
+    export(start, tmp_path / "warm.toml", "a start set")
+    assert main(["tune", "--params", "vertical.t_max_s", "--budget", "2", "--cases", "2",
+                 "--workers", "1", "--start", "warm.toml", "--verify-n", "1",
+                 "--verify-fault-n", "0", "--out", "g/w.toml", "--no-progress"]) in (0, 1)
+    rows = [r for r in (tmp_path / "runs" / "tune" / "w-history.csv").read_text().splitlines()
+            if not r.startswith("#")]
+    head, first = rows[0].split(","), rows[1].split(",")
+    assert float(first[head.index("gain.vertical.t_max_s")]) == 9.0  # candidate 0: the start
+    best = load_gains(tmp_path / "runs" / "tune" / "w-best.toml")
+    assert best.vertical.h_k_m == 7.0  # a gain not searched is the start set's
 
 
 def _interruptible() -> None:
