@@ -170,7 +170,7 @@ def draw_faults(names: tuple[str, ...], rng: np.random.Generator) -> FaultDraw:
     if unknown:
         raise ConfigError("faults", f"unknown fault {sorted(unknown)[0]!r}")
     # draw all, in a fixed order, then keep the selected ones
-    # windows within the first 20 s after separation: most landings take 20-35 s
+    # DVDM windows within the first 20 s after separation: most landings take 20-35 s
     outages = _windows(rng, 3, N_DVDM_BEAMS, (0.0, 20.0), (0.2, 2.0))
     lost_beam, lost_t = int(rng.integers(N_DVDM_BEAMS)), float(rng.uniform(0.0, 15.0))
     lte, chamber = int(rng.integers(N_LTE)), int(rng.integers(N_CHAMBERS))
