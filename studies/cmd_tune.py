@@ -104,9 +104,7 @@ def _search_meta(args: argparse.Namespace) -> dict:
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
             "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
-    if args.fault_share is not None:
-        if not 0.0 <= args.fault_share <= 1.0:
-            raise UsageError(f"--fault-share must be within [0, 1], got {args.fault_share}")
+    if args.fault_share is not None:  # its range is checked with a resumed history's (run)
         if not meta["faults"]:
             raise UsageError("--fault-share needs --faults")
         meta["fault_share"] = args.fault_share
@@ -144,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
     meta = _resume_meta(args) if args.resume else _search_meta(args)
     share = meta.get("fault_share", 1.0)
     if not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
-        raise ConfigError("history.fault_share", f"must be a number within [0, 1], got {share!r}")
+        raise ConfigError("history.fault_share" if args.resume else "--fault-share",
+                          f"must be a number within [0, 1], got {share!r}")
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
              if meta.get("start_gains") else base)
