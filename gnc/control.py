@@ -101,7 +101,7 @@ def drift_speed(k, vx_m_s, vy_m_s):
 
 
 @flight_function
-def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
+def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad, forecast_t_max_s):
     """Loop closure: fix the withdrawal direction and whether the speed program is on.
 
     Withdraw along the drift (the parachute and casing drift with the lander), averaged over the
@@ -111,7 +111,10 @@ def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
     withdrawal goes along X_l. ``attitude_error_rad`` is that ``d``: the error-state filter's own
     3-sigma, or the gain ``drift_attitude_error_rad`` for the scalar filters, which do not
     estimate it. The speed program is off when the speed at closure exceeds Vn_min (the paper's
-    law).
+    law), or when the engine-start forecast planned no withdrawal: its t_max at "Start"
+    (``forecast_t_max_s``, NaN when no forecast was flown) is shorter than t_max_s. A drift near
+    Vn_min can be above it under the parachute and below it at closure; a withdrawal flown then
+    meets intense braking within seconds (the paper's law, one t_max, never plans short).
     """
     ax, ay = drift_mean(k, vx_m_s, vy_m_s)
     drift = math.sqrt(ax * ax + ay * ay)
@@ -120,7 +123,7 @@ def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad):
     else:
         k[K_DIR], k[K_DIR + 1] = 1.0, 0.0
     speed = math.sqrt(vx_m_s * vx_m_s + vy_m_s * vy_m_s)
-    k[K_OFF] = 1.0 if speed > g[H_VN_MIN] else 0.0
+    k[K_OFF] = 1.0 if speed > g[H_VN_MIN] or forecast_t_max_s < g[V_T_MAX] else 0.0
     k[K_STARTED] = 1.0
 
 

@@ -66,7 +66,7 @@ class VerticalGains:
     """[s] t_max of the engine-start forecast when the drift averaged under the parachute
     exceeds Vn_min: no withdrawal is flown, the constant-rate descent only has to leave time to
     null the drift (a gain scheduled on the drift; the paper's law is ``t_max_s`` for all)."""
-    drift_null_factor: float = tunable(nonnegative(range=(0.0, 10.0)), 0.0, 2.0, "vertical")
+    drift_null_factor: float = tunable(nonnegative(range=(0.0, 10.0)), 0.0, 3.0, "vertical")
     """[-] above Vn_min, t_max is at least this factor times the constant-rate time the drift
     needs, ``gnc.guidance.drift_null_time_s``: what intense braking at F_max cannot null, nulled
     at g_m tan F_max (the paper's law is 0: no such floor)."""

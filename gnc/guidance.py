@@ -9,6 +9,7 @@ that height):
   t_max is ``t_max_drift_s`` when the drift exceeds Vn_min (no withdrawal: a scheduled gain, the
   paper's law when it equals ``t_max_s``), or ``drift_null_factor`` times the constant-rate time
   the drift needs (:func:`drift_null_time_s`) if that is longer (the paper's law: factor 0);
+  the t_max of "Start" is kept (``U_T_MAX``): a withdrawal is flown only if it left t_max_s;
 * intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
   ``dt_it = (h - h_it) / |Vr|``; ip 9 -> 10 when dt_it < 0;
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
@@ -63,8 +64,10 @@ from .jit import flight_function
 # then what the TMI shows of this cycle: V_pr, dV, dt_tr, dt_it
 U_IP, U_COUNT, U_V_PR9, U_INTEGRAL, U_MODE_T = 0, 1, 2, 3, 4
 U_V_PR, U_DV, U_DT_TR, U_DT_IT = 16, 17, 18, 19
-U_SIZE = 20
-"""``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered)."""
+U_T_MAX = 20
+U_SIZE = 21
+"""``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered); ``s[U_T_MAX]`` [s] the
+t_max of the forecast at "Start" (NaN: started past ip = 6, no forecast flown)."""
 
 
 def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
@@ -75,7 +78,7 @@ def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
     s = np.zeros(U_SIZE)
     s[U_MODE_T:U_MODE_T + 12] = np.nan
     s[U_IP], s[U_V_PR9], s[U_MODE_T + ip0] = ip0, np.nan, t0_s
-    s[U_V_PR], s[U_DT_TR], s[U_DT_IT] = np.nan, np.nan, np.nan
+    s[U_V_PR], s[U_DT_TR], s[U_DT_IT], s[U_T_MAX] = np.nan, np.nan, np.nan, np.nan
     return s
 
 
@@ -93,16 +96,26 @@ def drift_null_time_s(g, vr_m_s, drift_m_s):
 
 
 @flight_function
-def engine_start_height(g, vr_m_s, drift_m_s):
-    """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``.
+def forecast_t_max_s(g, vr_m_s, drift_m_s):
+    """[s] t_max of the engine-start forecast.
 
     ``drift_m_s`` [m/s] the horizontal speed: above Vn_min no withdrawal is flown and t_max is
     ``t_max_drift_s``, or ``drift_null_factor`` times :func:`drift_null_time_s` if longer.
     """
-    speed = max(abs(vr_m_s), 1e-3)
-    t_max = g[V_T_MAX]
     if drift_m_s > g[H_VN_MIN]:
-        t_max = max(g[V_T_MAX_DRIFT], g[V_DRIFT_NULL] * drift_null_time_s(g, speed, drift_m_s))
+        return max(g[V_T_MAX_DRIFT],
+                   g[V_DRIFT_NULL] * drift_null_time_s(g, max(abs(vr_m_s), 1e-3), drift_m_s))
+    return g[V_T_MAX]
+
+
+@flight_function
+def engine_start_height(g, vr_m_s, drift_m_s):
+    """[m] h_tr: the engine-start forecast height for the vertical speed ``vr_m_s``.
+
+    ``drift_m_s`` [m/s] the horizontal speed (:func:`forecast_t_max_s`).
+    """
+    speed = max(abs(vr_m_s), 1e-3)
+    t_max = forecast_t_max_s(g, vr_m_s, drift_m_s)
     return (g[V_H_K] + (t_max + (g[V_WARMUP] + g[V_OPEN_LOOP])) * speed
             + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G]))
 
@@ -140,6 +153,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
         if s[U_COUNT] >= g[V_FORECAST]:
             ip = 7
             s[U_MODE_T + 7] = t_s
+            s[U_T_MAX] = forecast_t_max_s(g, vr_m_s, drift_m_s)
     elif ip == 7 and t_s - s[U_MODE_T + 7] >= g[V_WARMUP] - 1e-9:
         ip = 8
         s[U_MODE_T + 8] = t_s

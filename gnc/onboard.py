@@ -34,6 +34,7 @@ from .guidance import (
     U_DV,
     U_IP,
     U_MODE_T,
+    U_T_MAX,
     U_V_PR,
     intense_braking_forecast,
     new_upr,
@@ -170,7 +171,7 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
         if ks[K_STARTED] == 0.0:
             sigma = tilt_sigma_rad(ns, nc)  # the filter's own 3 sigma, or the gain's bound
             attitude = 3.0 * sigma if sigma == sigma else g[H_DRIFT_ATT]
-            c3_start(ks, g, vx, vy, vr, attitude)
+            c3_start(ks, g, vx, vy, vr, attitude, us[U_T_MAX])
         t9 = us[U_MODE_T + 9]
         dt_it = intense_braking_forecast(g, h, vr)
         c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)

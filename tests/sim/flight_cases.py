@@ -139,7 +139,7 @@ def _navigation_direct() -> dict[str, np.ndarray]:
                                 h, *normal, *tilt_program(0.0, 0.0)])
     # loop closure with no drift to speak of: withdraw along X_l, the speed program on
     k = np.zeros(K_SIZE)
-    c3_start(k, pack_gains(GAINS), 0.1, -0.2, -40.0, 0.035)
+    c3_start(k, pack_gains(GAINS), 0.1, -0.2, -40.0, 0.035, math.nan)
     out["closure-without-drift"] = k
     return out
 

@@ -42,7 +42,7 @@ DIRECTION_ERROR_MAX_DEG = 5.0
 def _closure(drift_sum, drift_t, v_closure, vr):
     k = np.zeros(K_SIZE)
     k[K_DRIFT], k[K_DRIFT + 1], k[K_DRIFT_T] = *drift_sum, drift_t
-    c3_start(k, G, *v_closure, vr, math.radians(2.0))
+    c3_start(k, G, *v_closure, vr, math.radians(2.0), math.nan)
     return k
 
 
