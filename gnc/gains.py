@@ -70,6 +70,10 @@ class VerticalGains:
     """[-] above Vn_min, t_max is at least this factor times the constant-rate time the drift
     needs, ``gnc.guidance.drift_null_time_s``: what intense braking at F_max cannot null, nulled
     at g_m tan F_max (the paper's law is 0: no such floor)."""
+    it_lead_s: float = tunable(nonnegative(range=(0.0, 10.0)), 0.0, 2.0, "vertical")
+    """[s] intense braking starts this much earlier than the forecast ``dt_it < 0``: the TCD
+    drive needs about 1 s at 60 deg/s to reach the braking thrust, height the programme eq. (3)
+    does not hold in reserve (the paper's law is 0: no lead)."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
     open_loop_s: float = positive()

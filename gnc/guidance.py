@@ -11,7 +11,7 @@ that height):
   the drift needs (:func:`drift_null_time_s`) if that is longer (the paper's law: factor 0);
   the t_max of "Start" is kept (``U_T_MAX``): a withdrawal is flown only if it left t_max_s;
 * intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
-  ``dt_it = (h - h_it) / |Vr|``; ip 9 -> 10 when dt_it < 0;
+  ``dt_it = (h - h_it) / |Vr| - it_lead``; ip 9 -> 10 when dt_it < 0 (the paper's law: no lead);
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
@@ -52,6 +52,7 @@ from .gains_array import (
     V_FORECAST,
     V_G,
     V_H_K,
+    V_IT_LEAD,
     V_OPEN_LOOP,
     V_T_MAX,
     V_T_MAX_DRIFT,
@@ -122,10 +123,10 @@ def engine_start_height(g, vr_m_s, drift_m_s):
 
 @flight_function
 def intense_braking_forecast(g, h_m, vr_m_s):
-    """[s] dt_it = (h - h_it) / |Vr|, the time left before intense braking."""
+    """[s] dt_it = (h - h_it) / |Vr| - it_lead, the time left before intense braking."""
     speed = max(abs(vr_m_s), 1e-3)
     h_it = g[V_H_K] + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G])
-    return (h_m - h_it) / speed
+    return (h_m - h_it) / speed - g[V_IT_LEAD]
 
 
 @flight_function

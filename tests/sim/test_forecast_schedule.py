@@ -1,0 +1,77 @@
+"""The forecasts' schedule: the intense-braking lead, and the t_max of "Start" kept for C_3.
+
+Expected values and their sources (closed forms of ``gnc/guidance.py``, paper sec. 3.2.4, with
+the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn_min = 8 m/s):
+
+* intense-braking forecast at h = 200 m, Vr = -40 m/s: h_it = 10 + 40^2 / (2 * 3.711)
+  = 225.5756 m, dt_it = (200 - 225.5756) / 40 = -0.63939 s; a lead of 0.5 s subtracts 0.5 s;
+* "Start" keeps the forecast's t_max: 12 s for the paper set whatever the drift; 4 s with
+  ``t_max_drift_s = 4`` above Vn_min (10 m/s of drift), 12 s below it (5 m/s);
+* C_3 at loop closure flies the withdrawal (speed program on) when the speed at closure is below
+  Vn_min and the forecast left t_max_s for it: 5 m/s at closure with a kept 4 s is off, with a
+  kept 12 s (or none: NaN, no forecast flown) on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from marsbrake.gnc.control import K_OFF, K_SIZE, c3_start
+from marsbrake.gnc.gains import load_gains
+from marsbrake.gnc.gains_array import pack_gains
+from marsbrake.gnc.guidance import (
+    U_IP,
+    U_T_MAX,
+    engine_start_height,
+    intense_braking_forecast,
+    new_upr,
+    upr_cycle,
+)
+
+PAPER = load_gains()
+EXPECTED = {"dt_it_s": (200.0 - (10.0 + 1600.0 / (2 * 3.711))) / 40.0, "lead_s": 0.5,
+            "t_max_paper_s": 12.0, "t_max_drift_s": 4.0}
+
+
+def _with(**vertical):
+    return dataclasses.replace(PAPER, vertical=dataclasses.replace(PAPER.vertical, **vertical))
+
+
+def test_intense_braking_lead_is_subtracted_from_the_forecast():
+    assert EXPECTED["dt_it_s"] == pytest.approx(-0.63939, abs=1e-5)
+    assert intense_braking_forecast(pack_gains(PAPER), 200.0, -40.0) == pytest.approx(
+        EXPECTED["dt_it_s"], abs=1e-9)
+    led = pack_gains(_with(it_lead_s=EXPECTED["lead_s"]))
+    assert intense_braking_forecast(led, 200.0, -40.0) == pytest.approx(
+        EXPECTED["dt_it_s"] - EXPECTED["lead_s"], abs=1e-9)
+
+
+def _started_t_max(gains, drift_m_s):
+    """Fly the UPR from ip = 6 just below the forecast height until "Start"; its kept t_max."""
+    g = pack_gains(gains)
+    s = new_upr(6)
+    h = engine_start_height(g, -40.0, drift_m_s) - 1.0
+    assert math.isnan(s[U_T_MAX])
+    for k in range(int(gains.vertical.forecast_cycles)):
+        upr_cycle(s, g, 0.005 * (k + 1), h, -40.0, drift_m_s, 0.005, True)
+    assert s[U_IP] == 7
+    return s[U_T_MAX]
+
+
+def test_start_keeps_the_forecast_t_max():
+    assert _started_t_max(PAPER, 10.0) == EXPECTED["t_max_paper_s"]  # the paper: one t_max
+    scheduled = _with(t_max_drift_s=EXPECTED["t_max_drift_s"])
+    assert _started_t_max(scheduled, 10.0) == EXPECTED["t_max_drift_s"]
+    assert _started_t_max(scheduled, 5.0) == EXPECTED["t_max_paper_s"]
+
+
+@pytest.mark.parametrize("kept_t_max_s, program_on", [
+    (EXPECTED["t_max_drift_s"], False), (EXPECTED["t_max_paper_s"], True), (math.nan, True)])
+def test_withdrawal_needs_the_time_the_forecast_left(kept_t_max_s, program_on):
+    k = np.zeros(K_SIZE)
+    c3_start(k, pack_gains(PAPER), 5.0, 0.0, -40.0, math.radians(2.0), kept_t_max_s)
+    assert bool(k[K_OFF] == 0.0) == program_on
