@@ -32,7 +32,7 @@ from marsbrake.studies.cmd_verify import check_campaign_options
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap, verify
-from marsbrake.tuning.objective import EXCESSES, CampaignObjective, Evaluation
+from marsbrake.tuning.objective import EXCESSES, FAULT_MIXES, CampaignObjective, Evaluation
 from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
 from marsbrake.tuning.search_space import search_space
 
@@ -59,6 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fault-share", type=float, metavar="F", dest="fault_share",
                         help="share of the search's cases flown with --faults, the rest clean "
                              "(default 1)")
+    parser.add_argument("--fault-mix", choices=FAULT_MIXES, dest="fault_mix",
+                        help="a faulty search case flies every fault of --faults together "
+                             "(default) or each one in turn")
     parser.add_argument("--seed", type=int, metavar="S",
                         help=f"seed of the search's cases and of the optimiser "
                              f"(default {SEED_DEFAULT})")
@@ -108,6 +111,10 @@ def _search_meta(args: argparse.Namespace) -> dict:
         if not meta["faults"]:
             raise UsageError("--fault-share needs --faults")
         meta["fault_share"] = args.fault_share
+    if args.fault_mix is not None:
+        if not meta["faults"]:
+            raise UsageError("--fault-mix needs --faults")
+        meta["fault_mix"] = args.fault_mix
     if args.start is not None:
         meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
                                                                             args.start)))
@@ -116,7 +123,8 @@ def _search_meta(args: argparse.Namespace) -> dict:
 
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
-                         "start", "fault_share", "history") if getattr(args, o) is not None]
+                         "start", "fault_share", "fault_mix", "history")
+             if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
                          f"{', '.join('--' + g for g in given)}")
@@ -144,6 +152,10 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
         raise ConfigError("history.fault_share" if args.resume else "--fault-share",
                           f"must be a number within [0, 1], got {share!r}")
+    mix = meta.get("fault_mix", "together")
+    if mix not in FAULT_MIXES:
+        raise ConfigError("history.fault_mix", f"must be one of {', '.join(FAULT_MIXES)}, "
+                                               f"got {mix!r}")
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
              if meta.get("start_gains") else base)
@@ -166,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,
-                               float(share)) as objective:
+                               float(share), mix) as objective:
             result = run_search(objective, space.to_unit(start), settings, history,
                                 progress=not args.no_progress,
                                 status=lambda: f"{objective.landings_per_s:.0f} landings/s")

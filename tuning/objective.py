@@ -136,15 +136,22 @@ def evaluate_outcomes(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits,
                           EXCESSES, excess.max(axis=0) if len(outcomes) else [0.0] * 7)})
 
 
-def _population_case(gain_sets: tuple[GainSet, ...], n_cases: int, n_clean: int,
+FAULT_MIXES = ("together", "each")
+"""How a search's faulty case flies ``--faults``: all at once, or one each in turn."""
+
+
+def _population_case(gain_sets: tuple[GainSet, ...], n_cases: int, n_clean: int, each: bool,
                      config: CampaignConfig, case_id: int) -> CaseOutcome:
     """Case function of a whole population: case ``k n + j`` is case ``j`` of candidate ``k``.
 
-    Cases ``j < n_clean`` fly without the config's faults (a search on clean and faulty cases).
+    Cases ``j < n_clean`` fly without the config's faults (a search on clean and faulty cases);
+    with ``each`` the faulty cases fly one of the config's faults each, in turn.
     """
     k, j = divmod(case_id, n_cases)
-    own = dataclasses.replace(config, gains=gain_sets[k], n=n_cases,
-                              faults=() if j < n_clean else config.faults)
+    faults = () if j < n_clean else config.faults
+    if each and faults:
+        faults = (faults[(j - n_clean) % len(faults)],)
+    own = dataclasses.replace(config, gains=gain_sets[k], n=n_cases, faults=faults)
     return dataclasses.replace(fly_case(own, j), case_id=case_id)
 
 
@@ -166,12 +173,19 @@ class CampaignObjective:
     fault_share
         Share of the cases flown with ``base.faults`` (the first ``n - round(share n)`` cases
         fly clean): a search that sees only faulty cases does not aim at the clean ones.
+    fault_mix
+        ``together``: a faulty case flies every fault of ``base.faults`` at once; ``each``: one
+        of them, in turn (a compounded fault is no proxy for either: docs/tuning.md).
     """
 
     def __init__(self, space: SearchSpace, base: CampaignConfig, workers: int | None = None,
-                 scheduler: str | None = None, fault_share: float = 1.0):
+                 scheduler: str | None = None, fault_share: float = 1.0,
+                 fault_mix: str = "together"):
         if not 0.0 <= fault_share <= 1.0:
             raise ValueError(f"fault_share must be within [0, 1], got {fault_share}")
+        if fault_mix not in FAULT_MIXES:
+            raise ValueError(f"fault_mix must be one of {FAULT_MIXES}, got {fault_mix!r}")
+        self.each = fault_mix == "each"
         self.space, self.base = space, base
         self.n_clean = base.n - round(fault_share * base.n) if base.faults else base.n
         self.workers, self.scheduler = workers, scheduler
@@ -213,7 +227,7 @@ class CampaignObjective:
             return []
         n = self.base.n
         master = dataclasses.replace(self.base, n=n * len(gain_sets))
-        fn = functools.partial(_population_case, tuple(gain_sets), n, self.n_clean)
+        fn = functools.partial(_population_case, tuple(gain_sets), n, self.n_clean, self.each)
         got: dict[int, CaseOutcome] = {}
 
         def on_done(outcomes: list[CaseOutcome]) -> None:

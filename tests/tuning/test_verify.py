@@ -116,11 +116,33 @@ def test_mixed_search_flies_its_first_cases_clean():
     faulty = CampaignConfig(n=4, seed=11, faults=("chamber-weak",), gains=paper)
     clean = dataclasses.replace(faulty, faults=())
     for j, config in ((1, clean), (2, faulty)):
-        mixed = _population_case((paper,), 4, 2, faulty, j)
+        mixed = _population_case((paper,), 4, 2, False, faulty, j)
         alone = fly_case(config, j)
         assert (mixed.fuel_kg, mixed.vertical_speed_m_s) == (alone.fuel_kg,
                                                               alone.vertical_speed_m_s)
     assert fly_case(faulty, 1).fuel_kg != fly_case(clean, 1).fuel_kg  # the fault shows
+
+
+def test_each_fault_in_turn_flies_one_fault_a_case():
+    # two faults, fault_share 1 of 4 cases, mixed "each": cases 0, 2 fly imu-saturation alone,
+    # 1, 3 lte-stuck alone (the canonical order of parse_faults); the case drawn with that one
+    # fault alone is the second computation
+    paper = load_gains()
+    both = CampaignConfig(n=4, seed=11, faults=("imu-saturation", "lte-stuck"), gains=paper)
+    for j, fault in ((0, "imu-saturation"), (1, "lte-stuck"), (2, "imu-saturation")):
+        mixed = _population_case((paper,), 4, 0, True, both, j)
+        alone = fly_case(dataclasses.replace(both, faults=(fault,)), j)
+        assert mixed.faults == alone.faults and fault in mixed.faults
+        assert mixed.to_row() == alone.to_row()
+    assert fly_case(both, 0).faults.count(";") == 1  # together: both faults in one case
+
+
+def test_fault_mix_needs_faults(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["tune", "--fault-mix", "each", "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fault-mix needs --faults" in err[0], err
+    assert not (tmp_path / "g").exists() and not (tmp_path / "runs").exists()
 
 
 def test_warm_start_searches_from_the_start_set(tmp_path, monkeypatch):
