@@ -237,5 +237,6 @@ def run(args: argparse.Namespace) -> int:
     export(best, out, export_header(best, search, tuned_v, base_v))
     print(f"exported {out}")
     print(json.dumps({"wall_time_s": round(time.perf_counter() - t0, 1),
-                      "landings_per_s": round(rate, 1)}))
+                      # a resumed search that flew nothing has no rate: null, not NaN
+                      "landings_per_s": round(rate, 1) if rate == rate else None}))
     return 0
