@@ -5,8 +5,13 @@ import math
 
 import pytest
 
+from marsbrake.gnc.gains import PAPER_GAINS, gains_dir
 from marsbrake.studies.cli import main
 from marsbrake.studies.study_fuel import run as run_study
+from marsbrake.studies.study_kit import gain_sets
+
+PAPER = ["--gains", str(gains_dir() / PAPER_GAINS)]
+"""compare flies every committed set by default; these tests fly the paper set alone."""
 
 EXPECTED = {
     "exit_ok": 0, "exit_bad_input": 2, "exit_no_solution": 3,
@@ -36,7 +41,7 @@ fixed_height.drift_m_s = [0.0]
 def quick(tmp_path_factory):
     d = tmp_path_factory.mktemp("quick")
     out, png = d / "q.json", d / "q.png"
-    assert main(["compare", "--grid", "quick", "--json", str(out), "--plot", str(png)]) == 0
+    assert main(["compare", "--grid", "quick", *PAPER, "--json", str(out), "--plot", str(png)]) == 0
     return d, json.loads(out.read_text())
 
 
@@ -68,7 +73,7 @@ def test_quick_figures(quick):
 
 def test_rerun_gives_the_same_rows(quick, tmp_path):
     out = tmp_path / "again.json"
-    assert main(["compare", "--grid", "quick", "--json", str(out)]) == 0
+    assert main(["compare", "--grid", "quick", *PAPER, "--json", str(out)]) == 0
     assert json.loads(out.read_text())["rows"] == quick[1]["rows"]
 
 
@@ -77,7 +82,7 @@ def test_infeasible_row_kept_and_good_result_not_replaced(tmp_path):
     grid.write_text(ONE_STATE.format(h=EXPECTED["infeasible_height_m"], v=65.0))
     out = tmp_path / "r.json"
     out.write_text("good earlier result\n")
-    assert main(["compare", "--grid", str(grid), "--json", str(out)]) == EXPECTED[
+    assert main(["compare", "--grid", str(grid), *PAPER, "--json", str(out)]) == EXPECTED[
         "exit_no_solution"]
     assert out.read_text() == "good earlier result\n"
     (row,) = json.loads((tmp_path / "r.partial.json").read_text())["rows"]
@@ -89,7 +94,8 @@ def test_dispersed_cases(tmp_path):
     grid = tmp_path / "g.toml"
     grid.write_text(ONE_STATE.format(h=900.0, v=45.0))
     out = tmp_path / "d.json"
-    assert main(["compare", "--grid", str(grid), "--dispersed", "2", "--json", str(out)]) == 0
+    assert main(["compare", "--grid", str(grid), *PAPER, "--dispersed", "2",
+                 "--json", str(out)]) == 0
     (d,) = json.loads(out.read_text())["dispersed"]
     assert d["n"] == d["n_solved"] == 2
     assert 1.0 < d["ratio_mean"] <= d["ratio_p99"] <= d["ratio_max"]
@@ -106,7 +112,7 @@ def test_bad_grid_file_exit_2(tmp_path, capsys, text, key):
     grid = tmp_path / "g.toml"
     grid.write_text(text)
     out = tmp_path / "o.json"
-    assert main(["compare", "--grid", str(grid), "--json", str(out)]) == EXPECTED[
+    assert main(["compare", "--grid", str(grid), *PAPER, "--json", str(out)]) == EXPECTED[
         "exit_bad_input"]
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--grid" in err and key in err
@@ -165,4 +171,5 @@ def test_fuel_study_writes_its_files(tmp_path):
                 "figures/fuel_ratio.png", "figures/fuel_phases.png"):
         assert (tmp_path / rel).stat().st_size > 100, rel
     csv_lines = (tmp_path / "tables/fuel_ratio.csv").read_text().splitlines()
-    assert len(csv_lines) == 1 + EXPECTED["quick_states"] + 1  # header, states, median
+    # header, then per committed set its states and its median row
+    assert len(csv_lines) == 1 + len(gain_sets()) * (EXPECTED["quick_states"] + 1)
