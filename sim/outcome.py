@@ -33,9 +33,10 @@ TOUCHDOWN_QUANTITIES = (
 class TouchdownLimits:
     """The landing-gear and mission limits at touchdown (docs/design.md table, paper sec. 3).
 
-    The withdrawal is judged where the paper requires the manoeuvre: when the drift at loop
-    closure is below Vn_min, so that the horizontal-speed program flies it (above Vn_min the
-    drift itself carries the lander clear); ``check_withdrawal`` False never judges it.
+    The withdrawal is judged where the horizontal-speed program flies it: the drift at loop
+    closure below Vn_min (above it the drift itself carries the lander clear) and an engine-start
+    forecast that left t_max_s for it (``gnc.control.c3_start``); ``check_withdrawal`` False
+    never judges it.
     """
 
     vertical_speed_max_m_s: float = 3.0
