@@ -107,14 +107,12 @@ def _search_meta(args: argparse.Namespace) -> dict:
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
             "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
-    if args.fault_share is not None:  # its range is checked with a resumed history's (run)
-        if not meta["faults"]:
-            raise UsageError("--fault-share needs --faults")
-        meta["fault_share"] = args.fault_share
-    if args.fault_mix is not None:
-        if not meta["faults"]:
-            raise UsageError("--fault-mix needs --faults")
-        meta["fault_mix"] = args.fault_mix
+    # their values are checked with a resumed history's (run)
+    for option, key in (("--fault-share", "fault_share"), ("--fault-mix", "fault_mix")):
+        if getattr(args, key) is not None:
+            if not meta["faults"]:
+                raise UsageError(f"{option} needs --faults")
+            meta[key] = getattr(args, key)
     if args.start is not None:
         meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
                                                                             args.start)))
