@@ -74,6 +74,14 @@ class VerticalGains:
     """[s] intense braking starts this much earlier than the forecast ``dt_it < 0``: the TCD
     drive needs about 1 s at 60 deg/s to reach the braking thrust, height the programme eq. (3)
     does not hold in reserve (the paper's law is 0: no lead)."""
+    ip9_speed_rate_m_s2: float = tunable(nonnegative(range=(0.0, 30.0)), 0.0, 3.0, "vertical")
+    """[m/s^2] in ip = 9 the programmed descent speed grows at this rate from the speed at loop
+    closure, ``V_pr = |Vr_9| + rate (t - t_9)``, until the intense-braking forecast: the
+    fuel-optimal descent falls at least thrust before it brakes at most, the constant-rate descent
+    holds the weight for the whole of ip = 9 (the paper's law is 0: constant speed). The reserve
+    of the engine-start forecast stays the constant-rate one, so ip = 9 then lasts less than
+    t_max; 0 - 30 (at more than what the least thrust allows, g_m - T_min / m, the TCD rests at its
+    minimum)."""
     warmup_s: float = positive()
     """[s] ip = 7: engine warm-up under the parachute, "Start" to casing separation."""
     open_loop_s: float = positive()

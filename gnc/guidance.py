@@ -12,6 +12,8 @@ that height):
   the t_max of "Start" is kept (``U_T_MAX``): a withdrawal is flown only if it left t_max_s;
 * intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
   ``dt_it = (h - h_it) / |Vr| - it_lead``; ip 9 -> 10 when dt_it < 0 (the paper's law: no lead);
+* ip = 9: ``V_pr = |Vr_9| + ip9_speed_rate (t - t_9)`` from the speed at loop closure (the
+  paper's law: rate 0, a constant-rate descent);
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
@@ -52,6 +54,7 @@ from .gains_array import (
     V_FORECAST,
     V_G,
     V_H_K,
+    V_IP9_RATE,
     V_IT_LEAD,
     V_OPEN_LOOP,
     V_T_MAX,
@@ -179,7 +182,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
             s[U_IP] = 11
             s[U_MODE_T + 11] = t_s
     if ip == 9:
-        v_pr = s[U_V_PR9]
+        v_pr = s[U_V_PR9] + g[V_IP9_RATE] * (t_s - s[U_MODE_T + 9])
     elif ip == 11:
         v_pr = g[V_CPC] + g[V_DV0] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
     seg = SEG9 + (ip - 9) * SEG_N

@@ -1,4 +1,5 @@
-"""The forecasts' schedule: the intense-braking lead, and the t_max of "Start" kept for C_3.
+"""The forecasts' schedule: the intense-braking lead, the t_max of "Start" kept for C_3, and the
+ip = 9 speed programme.
 
 Expected values and their sources (closed forms of ``gnc/guidance.py``, paper sec. 3.2.4, with
 the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn_min = 8 m/s):
@@ -9,7 +10,11 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   ``t_max_drift_s = 4`` above Vn_min (10 m/s of drift), 12 s below it (5 m/s);
 * C_3 at loop closure flies the withdrawal (speed program on) when the speed at closure is below
   Vn_min and the forecast left t_max_s for it: 5 m/s at closure with a kept 4 s is off, with a
-  kept 12 s (or none: NaN, no forecast flown) on.
+  kept 12 s (or none: NaN, no forecast flown) on;
+* ip = 9 programme ``V_pr = |Vr_9| + rate (t - t_9)``: loops closed at t_9 = 1 s (open_loop_s)
+  at Vr = -30 m/s and h = 800 m (dt_it > 0: no intense braking), 2 s later V_pr = 30 m/s for the
+  paper set (rate 0, constant speed) and 30 + 0.8 * 2 = 31.6 m/s with a rate of 0.8 m/s^2; at
+  Vr = -30.5 m/s the descent-speed excess dV = 30.5 - V_pr is 0.5 and -1.1 m/s.
 """
 
 from __future__ import annotations
@@ -24,8 +29,10 @@ from marsbrake.gnc.control import K_OFF, K_SIZE, c3_start
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.guidance import (
+    U_DV,
     U_IP,
     U_T_MAX,
+    U_V_PR,
     engine_start_height,
     intense_braking_forecast,
     new_upr,
@@ -75,3 +82,15 @@ def test_withdrawal_needs_the_time_the_forecast_left(kept_t_max_s, program_on):
     k = np.zeros(K_SIZE)
     c3_start(k, pack_gains(PAPER), 5.0, 0.0, -40.0, math.radians(2.0), kept_t_max_s)
     assert bool(k[K_OFF] == 0.0) == program_on
+
+
+@pytest.mark.parametrize("rate_m_s2, v_pr_m_s", [(0.0, 30.0), (0.8, 31.6)])
+def test_ip9_programme_grows_at_its_rate(rate_m_s2, v_pr_m_s):
+    g = pack_gains(_with(ip9_speed_rate_m_s2=rate_m_s2))
+    s = new_upr(8)
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True)  # open loop over: ip 8 -> 9
+    assert s[U_IP] == 9
+    upr_cycle(s, g, 3.0, 780.0, -30.5, 0.0, 0.005, True)
+    assert s[U_IP] == 9
+    assert s[U_V_PR] == pytest.approx(v_pr_m_s, abs=1e-12)
+    assert s[U_DV] == pytest.approx(30.5 - v_pr_m_s, abs=1e-12)
