@@ -12,7 +12,7 @@ from pathlib import Path
 
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES, FAULTS
-from marsbrake.sim.campaign.run import run_campaign
+from marsbrake.sim.campaign.run import campaign_backend, run_campaign
 from marsbrake.studies.study_campaigns import STAT_HEADERS, campaign_row, stat_cells
 from marsbrake.studies.study_kit import StudyOutputs, gain_sets
 
@@ -28,22 +28,23 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
     out = StudyOutputs(out_dir, NAME)
     n = N_QUICK if quick else N_FULL
     rows, rates, data = [], {}, {"n": n, "seed": SEED, "sets": {}}
-    for stem, gains in gain_sets():
-        rates[stem], data["sets"][stem] = {}, {}
-        for fault in (CLEAN, *FAULT_NAMES):
-            cell = f"{stem}/{fault}"
-            out.progress(f"{cell}: {n} cases")
-            with out.cell(cell):
-                config = CampaignConfig(n=n, seed=SEED, gains=gains,
-                                        faults=() if fault == CLEAN else (fault,))
-                row = campaign_row(run_campaign(config, workers=workers,
-                                                progress=False).outcomes)
-                data["sets"][stem][fault] = row
-                rates[stem][fault] = (row["success_rate"], row["lower_bound_90"])
-                rows.append([stem, fault, *stat_cells(row)])
-            if cell in out.failures:
-                rows.append([stem, fault, f"failed: {out.failures[cell]}",
-                             *[""] * (len(STAT_HEADERS) - 1)])
+    with campaign_backend(workers) as backend:  # one pool for every cell
+        for stem, gains in gain_sets():
+            rates[stem], data["sets"][stem] = {}, {}
+            for fault in (CLEAN, *FAULT_NAMES):
+                cell = f"{stem}/{fault}"
+                out.progress(f"{cell}: {n} cases")
+                with out.cell(cell):
+                    config = CampaignConfig(n=n, seed=SEED, gains=gains,
+                                            faults=() if fault == CLEAN else (fault,))
+                    row = campaign_row(run_campaign(config, progress=False,
+                                                    backend=backend).outcomes)
+                    data["sets"][stem][fault] = row
+                    rates[stem][fault] = (row["success_rate"], row["lower_bound_90"])
+                    rows.append([stem, fault, *stat_cells(row)])
+                if cell in out.failures:
+                    rows.append([stem, fault, f"failed: {out.failures[cell]}",
+                                 *[""] * (len(STAT_HEADERS) - 1)])
     data["failed_cells"] = out.failures
     out.table(NAME, ["gain set", "fault class", *STAT_HEADERS], rows,
               title=f"Each fault class alone, {n} dispersed cases a class, seed {SEED}",

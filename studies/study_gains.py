@@ -14,6 +14,7 @@ from typing import Any
 
 from marsbrake import tomlio
 from marsbrake.sim.campaign.faults import FAULT_NAMES
+from marsbrake.sim.campaign.run import campaign_backend
 from marsbrake.studies.cmd_verify import N_DEFAULT, SEED_DEFAULT
 from marsbrake.studies.study_kit import StudyOutputs, fmt, gain_sets
 from marsbrake.tuning.export import CLEAN, verify
@@ -51,12 +52,14 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
     keys = list(dict.fromkeys(k for f in fields.values() for k in f))
     rows: list[list[Any]] = [[k, *[fields[s].get(k, "") for s, _ in sets]] for k in keys]
     verified: dict[str, dict[str, dict]] = {}
-    for stem, gains in sets:
-        out.progress(f"verifying {stem}: {n} cases clean and per fault class, seed "
-                     f"{SEED_DEFAULT}")
-        with out.cell(stem):
-            ver = verify(gains, n, SEED_DEFAULT, FAULT_NAMES, workers=workers, progress=False)
-            verified[stem] = {c.name: c.summary() for c in ver.classes}
+    with campaign_backend(workers) as backend:  # one pool for every set and class
+        for stem, gains in sets:
+            out.progress(f"verifying {stem}: {n} cases clean and per fault class, seed "
+                         f"{SEED_DEFAULT}")
+            with out.cell(stem):
+                ver = verify(gains, n, SEED_DEFAULT, FAULT_NAMES, progress=False,
+                             backend=backend)
+                verified[stem] = {c.name: c.summary() for c in ver.classes}
     for cls in (CLEAN, *FAULT_NAMES):
         for label, get in STATS:
             cells = []

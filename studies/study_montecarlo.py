@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from marsbrake.sim.campaign.config import CampaignConfig
-from marsbrake.sim.campaign.run import run_campaign
+from marsbrake.sim.campaign.run import campaign_backend, run_campaign
 from marsbrake.studies.study_campaigns import STAT_HEADERS, campaign_row, stat_cells
 from marsbrake.studies.study_kit import StudyOutputs, gain_sets
 
@@ -26,21 +26,23 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
     out = StudyOutputs(out_dir, NAME)
     n = N_QUICK if quick else N_FULL
     rows, data = [], {"n": n, "seed": SEED, "sets": {}}
-    for stem, gains in gain_sets():
-        out.progress(f"set {stem}: {n} cases, seed {SEED}")
-        with out.cell(stem):
-            config = CampaignConfig(n=n, seed=SEED, gains=gains)
-            result = run_campaign(config, workers=workers, progress=False)
-            row = campaign_row(result.outcomes)
-            data["sets"][stem] = {**row, "config_hash": result.config_hash,
-                                  "outcome_sha256": result.statistics.outcome_sha256,
-                                  "wall_time_s": result.wall_time_s}
-            rows.append([stem, *stat_cells(row)])
-            out.figure(f"{NAME}-{stem}", campaign_figure_drawn(
-                result.outcomes, config.limits,
-                f"gain set {stem}: {n} dispersed clean cases, seed {SEED}"))
-        if stem in out.failures:
-            rows.append([stem, f"failed: {out.failures[stem]}", *[""] * (len(STAT_HEADERS) - 1)])
+    with campaign_backend(workers) as backend:  # one pool for every set
+        for stem, gains in gain_sets():
+            out.progress(f"set {stem}: {n} cases, seed {SEED}")
+            with out.cell(stem):
+                config = CampaignConfig(n=n, seed=SEED, gains=gains)
+                result = run_campaign(config, progress=False, backend=backend)
+                row = campaign_row(result.outcomes)
+                data["sets"][stem] = {**row, "config_hash": result.config_hash,
+                                      "outcome_sha256": result.statistics.outcome_sha256,
+                                      "wall_time_s": result.wall_time_s}
+                rows.append([stem, *stat_cells(row)])
+                out.figure(f"{NAME}-{stem}", campaign_figure_drawn(
+                    result.outcomes, config.limits,
+                    f"gain set {stem}: {n} dispersed clean cases, seed {SEED}"))
+            if stem in out.failures:
+                rows.append([stem, f"failed: {out.failures[stem]}",
+                             *[""] * (len(STAT_HEADERS) - 1)])
     data["failed_cells"] = out.failures
     out.table(NAME, ["gain set", *STAT_HEADERS], rows,
               title=f"Dispersed clean campaigns, {n} cases each, seed {SEED}",

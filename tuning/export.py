@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from marsbrake.gnc.gains import GainSet
 from marsbrake.sim.campaign.case import fly_case
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES
-from marsbrake.sim.campaign.run import CampaignResult, run_campaign
+from marsbrake.sim.campaign.run import Backend, CampaignResult, campaign_backend, run_campaign
 from marsbrake.sim.campaign.statistics import clopper_pearson_lower, json_safe
 
 CONFIDENCE_DEFAULT = 0.9973
@@ -127,22 +128,27 @@ def fault_classes(text: str | None) -> tuple[str, ...]:
 def verify(gains: GainSet, n: int, seed: int, faults: Sequence[str] = (),
            n_faults: int | None = None, confidence: float = CONFIDENCE_DEFAULT,
            base: CampaignConfig | None = None, workers: int | None = None,
-           scheduler: str | None = None, progress: bool = True) -> Verification:
+           scheduler: str | None = None, progress: bool = True,
+           backend: Backend | None = None) -> Verification:
     """Fly ``gains`` on ``n`` clean cases and on ``n_faults`` cases of each fault class.
 
-    ``base`` gives the vehicle, sensors, dispersions and limits (default: the shipped ones).
+    ``base`` gives the vehicle, sensors, dispersions and limits (default: the shipped ones);
+    ``backend`` an open :func:`~marsbrake.sim.campaign.run.campaign_backend` to fly every class
+    on (default: one opened here for all of them, on ``workers`` or ``scheduler``).
     """
     if not 0.0 < confidence < 1.0:
         raise tomlio.ConfigError("--confidence", f"must be within (0, 1), got {confidence}")
-    classes = []
-    for name in (CLEAN, *faults):
-        kw = dict(n=n if name == CLEAN else (n_faults or n), seed=seed,
-                  faults=() if name == CLEAN else (name,), gains=gains)
-        config = (dataclasses.replace(base, **kw) if base is not None
-                  else CampaignConfig(**kw))
-        result = run_campaign(config, fly_case, workers=workers, scheduler=scheduler,
-                              progress=progress)
-        classes.append(ClassVerdict(name, result, confidence))
+    with ExitStack() as stack:
+        if backend is None:
+            backend = stack.enter_context(campaign_backend(workers, scheduler))
+        classes = []
+        for name in (CLEAN, *faults):
+            kw = dict(n=n if name == CLEAN else (n_faults or n), seed=seed,
+                      faults=() if name == CLEAN else (name,), gains=gains)
+            config = (dataclasses.replace(base, **kw) if base is not None
+                      else CampaignConfig(**kw))
+            result = run_campaign(config, fly_case, progress=progress, backend=backend)
+            classes.append(ClassVerdict(name, result, confidence))
     return Verification(gains, tuple(classes))
 
 

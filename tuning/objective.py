@@ -33,13 +33,8 @@ import numpy as np
 from marsbrake.gnc.gains import GainSet
 from marsbrake.sim.campaign.case import fly_case
 from marsbrake.sim.campaign.config import CampaignConfig
-from marsbrake.sim.campaign.executors import (
-    DaskBackend,
-    LocalBackend,
-    run_chunks,
-    single_thread_env,
-)
-from marsbrake.sim.campaign.run import capped_workers
+from marsbrake.sim.campaign.executors import run_chunks
+from marsbrake.sim.campaign.run import Backend, campaign_backend
 from marsbrake.sim.outcome import CaseOutcome, TouchdownLimits
 
 from .search_space import SearchSpace
@@ -193,16 +188,11 @@ class CampaignObjective:
         self.landings = 0
         self.busy_s = 0.0
         self._stack: ExitStack | None = None
-        self._backend: LocalBackend | DaskBackend | None = None
+        self._backend: Backend | None = None
 
     def __enter__(self) -> CampaignObjective:
         self._stack = ExitStack()
-        self._stack.enter_context(single_thread_env())
-        if self.scheduler is not None:
-            self._backend = DaskBackend(self.scheduler)
-        else:
-            self._backend = LocalBackend(capped_workers(self.workers, 10**9))
-        self._stack.callback(self._backend.close)
+        self._backend = self._stack.enter_context(campaign_backend(self.workers, self.scheduler))
         return self
 
     def __exit__(self, *exc) -> None:

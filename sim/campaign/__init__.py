@@ -11,7 +11,8 @@ Modules, each one job (imports point down this list, never up, and never through
 * :mod:`.selftest`, :mod:`.case` -- case functions ``fn(config, case_id) -> CaseOutcome``;
 * :mod:`.executors` -- local process pool or Dask cluster, with the cluster watchdog;
 * :mod:`.store` -- the run directory; :mod:`.statistics`; :mod:`.plots`;
-* :mod:`.run` -- :func:`run_campaign`, which takes the case function as an object.
+* :mod:`.run` -- :func:`run_campaign`, which takes the case function as an object, and
+  :func:`campaign_backend`, one pool (or Dask connection) for several campaigns.
 
 The public names below are imported on first use (PEP 562), so that importing one submodule
 (e.g. the flight loop importing :mod:`.faults`) loads nothing else.
@@ -25,7 +26,8 @@ from typing import Any
 _API = {
     "CampaignConfig": "config", "config_hash": "config", "CASE_MODELS": "config",
     "N_MAX": "config", "case_seed": "seeds", "case_generators": "seeds",
-    "CaseGenerators": "seeds", "run_campaign": "run", "CampaignResult": "run",
+    "CaseGenerators": "seeds", "run_campaign": "run", "campaign_backend": "run",
+    "CampaignResult": "run",
     "CaseReplay": "run", "load_case": "run", "load_config": "run", "find_complete_run": "run",
     "run_chunk": "executors", "ClusterLost": "executors",
 }

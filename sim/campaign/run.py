@@ -17,8 +17,8 @@ import os
 import pickle
 import sys
 import time
-from collections.abc import Callable
-from contextlib import ExitStack
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,26 @@ from .statistics import CampaignStatistics, summarize
 from .store import FORMAT, RunStore, read_cases, read_summary, versions
 
 CaseFunction = Callable[[CampaignConfig, int], CaseOutcome]
+Backend = LocalBackend | DaskBackend
+
+
+@contextmanager
+def campaign_backend(workers: int | None = None, scheduler: str | None = None,
+                     cluster_timeout_s: float = CLUSTER_TIMEOUT_S) -> Iterator[Backend]:
+    """One process pool (or Dask connection) for several campaigns: ``run_campaign(backend=)``.
+
+    A study or a verification flies one campaign per gain set and fault class; a fresh spawn
+    pool for each costs its workers' start-up (about 2 s: the imports and the cached kernels),
+    more than a 20-case campaign flies. The BLAS thread variables stay set while it is open,
+    since a ``ProcessPoolExecutor`` spawns its workers as work arrives.
+    """
+    with single_thread_env():
+        backend = (DaskBackend(scheduler, cluster_timeout_s) if scheduler is not None
+                   else LocalBackend(capped_workers(workers, 10**9)))
+        try:
+            yield backend
+        finally:
+            backend.close()
 
 
 @dataclass(frozen=True)
@@ -105,7 +125,8 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
                  workers: int | None = None,
                  scheduler: str | None = None, run_dir: str | os.PathLike | None = None,
                  resume: bool = False, progress: bool = True,
-                 cluster_timeout_s: float = CLUSTER_TIMEOUT_S) -> CampaignResult:
+                 cluster_timeout_s: float = CLUSTER_TIMEOUT_S,
+                 backend: Backend | None = None) -> CampaignResult:
     """Run (or finish) a campaign.
 
     Parameters
@@ -131,6 +152,9 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
     cluster_timeout_s
         [s] how long a Dask campaign waits for a lost scheduler or for any worker before it
         raises :class:`.executors.ClusterLost` (the run directory stays resumable).
+    backend
+        An open :func:`campaign_backend` to fly on (it stays open); ``workers``, ``scheduler``
+        and ``cluster_timeout_s`` are then its own.
 
     Returns
     -------
@@ -152,12 +176,13 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
     todo = (cid for cid in range(config.n) if cid not in done)  # streamed, never a list
     n_resumed, failures, store = len(done), 0, None
     case_fn = case_fn or case_function(config.case_model)
-    if scheduler is None:
+    if scheduler is None and not isinstance(backend, DaskBackend):
         pickle.dumps(case_fn)  # fail here, clearly, rather than in every worker
     t0 = time.perf_counter()
     with ExitStack() as stack:
-        backend = None
-        if n_todo:  # connect first: nothing is written for a campaign that cannot start
+        if not n_todo:
+            backend = None
+        elif backend is None:  # connect first: nothing is written for a campaign that cannot start
             stack.enter_context(single_thread_env())
             backend = (DaskBackend(scheduler, cluster_timeout_s) if scheduler is not None
                        else LocalBackend(capped_workers(workers, n_todo)))
@@ -280,6 +305,6 @@ def load_case(run_dir: str | os.PathLike, case_id: int) -> CaseReplay:
 
 
 __all__ = [
-    "CampaignResult", "CaseReplay", "capped_workers", "find_complete_run", "load_case",
-    "load_config", "new_run_dir", "run_campaign", "stored_result",
+    "Backend", "CampaignResult", "CaseReplay", "campaign_backend", "capped_workers",
+    "find_complete_run", "load_case", "load_config", "new_run_dir", "run_campaign", "stored_result",
 ]

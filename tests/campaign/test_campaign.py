@@ -18,6 +18,7 @@ from campaign_case_functions import dying_case, raising_case
 
 from marsbrake.sim.campaign import (
     CampaignConfig,
+    campaign_backend,
     case_generators,
     case_seed,
     load_case,
@@ -81,6 +82,24 @@ def test_digest_on_a_dask_local_cluster(reference):
         res = run_campaign(CONFIG, selftest_case, scheduler=cluster.scheduler_address,
                            progress=False)
     assert res.statistics.outcome_sha256 == reference[0]
+
+
+def test_one_backend_flies_campaign_after_campaign_as_fresh_pools_do(reference, tmp_path):
+    # the reference digest, and a campaign of another seed on a pool of its own
+    other = dataclasses.replace(CONFIG, n=10, seed=7)
+    alone = run_campaign(other, selftest_case, workers=2, progress=False).statistics
+    marker = tmp_path / "died"
+    with campaign_backend(2) as backend:
+        first = run_campaign(CONFIG, selftest_case, progress=False, backend=backend)
+        # a worker that dies breaks the shared pool; it is rebuilt and stays the caller's
+        dying = functools.partial(dying_case, die_id=4, marker=str(marker))
+        second = run_campaign(other, dying, progress=False, backend=backend)
+        third = run_campaign(other, selftest_case, progress=False, backend=backend)
+        assert backend.executor.submit(int, "3").result() == 3  # still open
+    assert marker.exists() and second.n_worker_failures >= 1
+    assert first.statistics.outcome_sha256 == reference[0]
+    assert second.statistics.outcome_sha256 == third.statistics.outcome_sha256 \
+        == alone.outcome_sha256
 
 
 def test_a_raising_case_is_recorded_as_failed(reference):

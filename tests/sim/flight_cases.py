@@ -3,8 +3,9 @@
 Each case returns a dict of arrays: for a flight, the per-cycle TMI (commands and navigation
 states), the true trajectory and the result vector; for a direct exercise of a navigation
 function, its outputs. ``tests/sim/test_one_loop.py`` runs them compiled in its own process and
-uncompiled (``NUMBA_DISABLE_JIT=1``) in a subprocess, ``python flight_cases.py OUT.npz``, and
-requires every array to be equal to the bit. The same command under ``coverage run`` measures the
+uncompiled (``NUMBA_DISABLE_JIT=1``) in two subprocesses, ``python flight_cases.py OUT.npz
+[SHARD N_SHARDS]`` (every N_SHARDS-th case from SHARD), and requires every array to be equal to
+the bit. The same command under ``coverage run`` measures the
 line coverage of the flight code (docs/design.md, "One flight software").
 """
 
@@ -219,11 +220,11 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
 CASES = _cases()
 
 
-def run_all() -> dict[str, np.ndarray]:
-    """Every case's arrays, keyed ``case/array``."""
-    return {f"{name}/{key}": value for name, case in CASES.items()
-            for key, value in case().items()}
+def run_all(shard: int = 0, n_shards: int = 1) -> dict[str, np.ndarray]:
+    """Every case's arrays, keyed ``case/array``; or those of every ``n_shards``-th case."""
+    names = list(CASES)[shard::n_shards]
+    return {f"{name}/{key}": value for name in names for key, value in CASES[name]().items()}
 
 
-if __name__ == "__main__":
-    np.savez(sys.argv[1], **run_all())
+if __name__ == "__main__":  # flight_cases.py OUT.npz [SHARD N_SHARDS]
+    np.savez(sys.argv[1], **run_all(*map(int, sys.argv[2:4])))

@@ -58,12 +58,18 @@ def compiled():
 
 @pytest.fixture(scope="module")
 def uncompiled(tmp_path_factory):
-    out = tmp_path_factory.mktemp("uncompiled") / "cases.npz"
+    """The cases flown uncompiled, in two processes at once (pure Python is ~70 s of them)."""
+    out = tmp_path_factory.mktemp("uncompiled")
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    subprocess.run([sys.executable, str(HERE / "flight_cases.py"), str(out)], env=env,
-                   check=True, timeout=600)
-    with np.load(out) as data:
-        return {k: data[k] for k in data.files}
+    shards = [(out / f"cases{k}.npz", subprocess.Popen(
+        [sys.executable, str(HERE / "flight_cases.py"), str(out / f"cases{k}.npz"), str(k), "2"],
+        env=env)) for k in range(2)]
+    arrays = {}
+    for path, proc in shards:
+        assert proc.wait(timeout=600) == 0
+        with np.load(path) as data:
+            arrays.update({k: data[k] for k in data.files})
+    return arrays
 
 
 def test_compiled_and_uncompiled_fly_the_same_cycles(compiled, uncompiled):
