@@ -127,8 +127,8 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
         n_fail = n - result.statistics.n_success
         out.progress("indices")
         s = indices(input_samples(config), result.outcomes)
-    names = sorted({i for v in s.values() for i in v},
-                   key=lambda i: -np.nansum([s[o][i] for o in s]))
+    names = sorted({i for v in s.values() for i in v},  # ties (zeros) by name: a stable table
+                   key=lambda i: (-np.nansum([s[o][i] for o in s]), i))
     rows = [[rank, i, *[s[o][i] for o in OUTPUTS], float(np.nansum([s[o][i] for o in s]))]
             for rank, i in enumerate(names, start=1)]
     if s:
