@@ -27,8 +27,8 @@ _API = {
     "CampaignConfig": "config", "config_hash": "config", "CASE_MODELS": "config",
     "N_MAX": "config", "case_seed": "seeds", "case_generators": "seeds",
     "CaseGenerators": "seeds", "run_campaign": "run", "campaign_backend": "run",
-    "CampaignResult": "run",
-    "CaseReplay": "run", "load_case": "run", "load_config": "run", "find_complete_run": "run",
+    "CampaignResult": "run", "CaseReplay": "run", "load_case": "run", "load_config": "run",
+    "find_complete_run": "run",
     "run_chunk": "executors", "ClusterLost": "executors",
 }
 

@@ -5,8 +5,8 @@ states), the true trajectory and the result vector; for a direct exercise of a n
 function, its outputs. ``tests/sim/test_one_loop.py`` runs them compiled in its own process and
 uncompiled (``NUMBA_DISABLE_JIT=1``) in two subprocesses, ``python flight_cases.py OUT.npz
 [SHARD N_SHARDS]`` (every N_SHARDS-th case from SHARD), and requires every array to be equal to
-the bit. The same command under ``coverage run`` measures the
-line coverage of the flight code (docs/design.md, "One flight software").
+the bit. The same command under ``coverage run`` measures the line coverage of the flight code
+(docs/design.md, "One flight software").
 """
 
 from __future__ import annotations
