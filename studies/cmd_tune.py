@@ -26,6 +26,7 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import parse_faults
+from marsbrake.sim.campaign.run import campaign_backend
 from marsbrake.sim.campaign.store import versions
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_verify import check_campaign_options
@@ -198,10 +199,11 @@ def run(args: argparse.Namespace) -> int:
         plot_convergence(history.rows, plot_path)
         faults = tuple(parse_faults("all")) if n_fault else ()
         vseed = (settings.seed + VERIFY_SEED_OFFSET) % 2**63
-        kw = dict(faults=faults, n_faults=n_fault or None, workers=args.workers,
-                  scheduler=args.scheduler, progress=not args.no_progress)
-        tuned_v = verify(best, n_verify, vseed, **kw)
-        base_v = verify(base, n_verify, vseed, **kw)
+        with campaign_backend(args.workers, args.scheduler) as backend:  # one pool for both
+            kw = dict(faults=faults, n_faults=n_fault or None, backend=backend,
+                      progress=not args.no_progress)
+            tuned_v = verify(best, n_verify, vseed, **kw)
+            base_v = verify(base, n_verify, vseed, **kw)
     except KeyboardInterrupt:
         raise Interrupted(f"search stopped; nothing exported; continue with marsbrake tune "
                           f"--resume {history_path} --out {out}") from None

@@ -19,6 +19,7 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES
+from marsbrake.sim.campaign.run import campaign_backend
 from marsbrake.studies.cmd_tune import BUDGETS, SEED_DEFAULT, VERIFY_SEED_OFFSET
 from marsbrake.studies.study_kit import StudyOutputs, fmt
 from marsbrake.tuning.export import export_header, snap, verify
@@ -62,9 +63,11 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
         vseed = (SEED_DEFAULT + VERIFY_SEED_OFFSET) % 2**63
         out.progress(f"verifying the best and the base set: {n_verify} clean cases"
                      + (f", {n_fault} a fault class" if n_fault else ""))
-        kw = dict(faults=FAULT_NAMES if n_fault else (), n_faults=n_fault or None,
-                  workers=workers, progress=False)
-        tuned_v, base_v = verify(best, n_verify, vseed, **kw), verify(base, n_verify, vseed, **kw)
+        with campaign_backend(workers) as backend:  # one pool for both sets
+            kw = dict(faults=FAULT_NAMES if n_fault else (), n_faults=n_fault or None,
+                      backend=backend, progress=False)
+            tuned_v = verify(best, n_verify, vseed, **kw)
+            base_v = verify(base, n_verify, vseed, **kw)
         search = {**data["search"], "base_gains": base.name, "candidates": result.n_evaluations,
                   "objective_best_kg": result.best.objective,
                   "objective_base_kg": hist_rows[0]["objective"], "verify_seed": vseed,
