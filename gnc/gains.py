@@ -96,6 +96,12 @@ class VerticalGains:
     """[m/s] Delta V0 of the final segment, Delta V = Delta V0 exp(-t / T)."""
     dv_time_constant_s: float = tunable(positive(), 0.2, 1.5, "vertical")
     """[s] T of the final segment."""
+    dv0_catch_up: float = tunable(nonnegative(range=(0.0, 1.0)), 0.0, 1.0, "vertical")
+    """[-] share of the speed excess at the ip = 11 transition that the final segment's programme
+    starts from: ``Delta V_0' = Delta V0 + k max(0, |Vr| - V_cpc - Delta V0)``. A descent that lags
+    the programme of intense braking enters ip = 11 faster than ``V_cpc + Delta V0``, and a
+    programme that starts below the speed brakes it at the full TCD, which the 60 deg/s drive
+    cannot take back before the ground (the paper's law is 0)."""
 
     def __post_init__(self) -> None:
         if self.a_pr_m_s2 <= self.gravity_m_s2:

@@ -50,6 +50,7 @@ from .gains_array import (
     V_DEL_WARMUP,
     V_DRIFT_NULL,
     V_DV0,
+    V_DV0_CATCH,
     V_DV_T,
     V_FORECAST,
     V_G,
@@ -69,7 +70,8 @@ from .jit import flight_function
 U_IP, U_COUNT, U_V_PR9, U_INTEGRAL, U_MODE_T = 0, 1, 2, 3, 4
 U_V_PR, U_DV, U_DT_TR, U_DT_IT = 16, 17, 18, 19
 U_T_MAX = 20
-U_SIZE = 21
+U_DV0_11 = 21
+U_SIZE = 22
 """``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered); ``s[U_T_MAX]`` [s] the
 t_max of the forecast at "Start" (NaN: started past ip = 6, no forecast flown)."""
 
@@ -181,10 +183,12 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
             ip = 11
             s[U_IP] = 11
             s[U_MODE_T + 11] = t_s
+            excess = max(abs(vr_m_s) - g[V_CPC] - g[V_DV0], 0.0)
+            s[U_DV0_11] = g[V_DV0] + g[V_DV0_CATCH] * excess
     if ip == 9:
         v_pr = s[U_V_PR9] + g[V_IP9_RATE] * (t_s - s[U_MODE_T + 9])
     elif ip == 11:
-        v_pr = g[V_CPC] + g[V_DV0] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
+        v_pr = g[V_CPC] + s[U_DV0_11] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
     seg = SEG9 + (ip - 9) * SEG_N
     dv = -vr_m_s - v_pr
     s[U_V_PR], s[U_DV] = v_pr, dv
