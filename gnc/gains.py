@@ -102,6 +102,14 @@ class VerticalGains:
     the programme of intense braking enters ip = 11 faster than ``V_cpc + Delta V0``, and a
     programme that starts below the speed brakes it at the full TCD, which the 60 deg/s drive
     cannot take back before the ground (the paper's law is 0)."""
+    ip11_drift_slowdown_s_per_m: float = tunable(nonnegative(range=(0.0, 100.0)), 0.0, 2.0,
+                                                 "vertical")
+    """[s/m] the final segment's programmed speed is divided by ``1 + k max(0, V_h - V_h,free)``
+    (``V_h`` the navigated horizontal speed): a drift left at ip = 11 gets the time to be nulled
+    before contact, where the tilt that nulls it would otherwise still stand (the paper's law is
+    0: eq. (5) whatever the drift)."""
+    ip11_drift_free_m_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.5, 4.0, "vertical")
+    """[m/s] V_h,free: horizontal speed below which the final segment does not slow down."""
 
     def __post_init__(self) -> None:
         if self.a_pr_m_s2 <= self.gravity_m_s2:

@@ -55,6 +55,8 @@ from .gains_array import (
     V_FORECAST,
     V_G,
     V_H_K,
+    V_IP11_FREE,
+    V_IP11_SLOW,
     V_IP9_RATE,
     V_IT_LEAD,
     V_OPEN_LOOP,
@@ -135,12 +137,12 @@ def intense_braking_forecast(g, h_m, vr_m_s):
 
 
 @flight_function
-def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
+def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s):
     """Advance the mode logic by one cycle and form the TCD command [rad] (eq. 4).
 
     ``h_m``, ``vr_m_s``: navigation height and vertical speed (up positive); ``drift_m_s``: the
     horizontal speed for the engine-start forecast; ``dvdm_fix``: the navigation has had a DVDM
-    solution (ip 5 -> 6).
+    solution (ip 5 -> 6); ``horizontal_m_s``: the navigation's horizontal speed (ip = 11).
     """
     ip = int(s[U_IP])
     s[U_DT_TR] = s[U_DT_IT] = math.nan
@@ -189,6 +191,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix):
         v_pr = s[U_V_PR9] + g[V_IP9_RATE] * (t_s - s[U_MODE_T + 9])
     elif ip == 11:
         v_pr = g[V_CPC] + s[U_DV0_11] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
+        v_pr /= 1.0 + g[V_IP11_SLOW] * max(horizontal_m_s - g[V_IP11_FREE], 0.0)
     seg = SEG9 + (ip - 9) * SEG_N
     dv = -vr_m_s - v_pr
     s[U_V_PR], s[U_DV] = v_pr, dv

@@ -159,7 +159,8 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
                 if touch[i] != o[O_MAP + i]:
                     o[O_STOPPED] = 1.0
 
-    cmd[M_TCD] = upr_cycle(us, g, t_s, h, vr, drift_speed(ks, vx, vy), dt, ns[N_FIXES] > 0)
+    cmd[M_TCD] = upr_cycle(us, g, t_s, h, vr, drift_speed(ks, vx, vy), dt, ns[N_FIXES] > 0,
+                           math.sqrt(vx * vx + vy * vy))
     ip = int(us[U_IP])
     if o[O_STOPPED] != 0.0:
         cmd[M_TCC1] = cmd[M_TCC2] = 0.0

@@ -1,5 +1,5 @@
-"""The forecasts' schedule: the intense-braking lead, the t_max of "Start" kept for C_3, and the
-ip = 9 speed programme.
+"""The forecasts' schedule: the intense-braking lead, the t_max of "Start" kept for C_3, the
+ip = 9 speed programme and the start of the final segment's.
 
 Expected values and their sources (closed forms of ``gnc/guidance.py``, paper sec. 3.2.4, with
 the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn_min = 8 m/s):
@@ -14,7 +14,12 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
 * ip = 9 programme ``V_pr = |Vr_9| + rate (t - t_9)``: loops closed at t_9 = 1 s (open_loop_s)
   at Vr = -30 m/s and h = 800 m (dt_it > 0: no intense braking), 2 s later V_pr = 30 m/s for the
   paper set (rate 0, constant speed) and 30 + 0.8 * 2 = 31.6 m/s with a rate of 0.8 m/s^2; at
-  Vr = -30.5 m/s the descent-speed excess dV = 30.5 - V_pr is 0.5 and -1.1 m/s.
+  Vr = -30.5 m/s the descent-speed excess dV = 30.5 - V_pr is 0.5 and -1.1 m/s;
+* final segment, eq. (5) ``V_pr = V_cpc + Delta V0' exp(-t / T)`` with the paper's V_cpc = 2,
+  Delta V0 = 2.5 m/s, T = 0.6 s, entered (ip 10 -> 11 at h = h_k + 0.1 m, where eq. (3) gives
+  0.86 m/s <= V_cpc + Delta V0) at Vr = -8 m/s: Delta V0' = 2.5 + k (8 - 4.5), so V_pr at entry
+  is 4.5 m/s for the paper (k = 0), 6.25 for k = 0.5 and 8 for k = 1 (the speed itself); one T
+  later 2 + 2.5 / e = 2.91970 m/s and 2 + 6 / e = 4.20728 m/s (k = 1).
 """
 
 from __future__ import annotations
@@ -64,7 +69,7 @@ def _started_t_max(gains, drift_m_s):
     h = engine_start_height(g, -40.0, drift_m_s) - 1.0
     assert math.isnan(s[U_T_MAX])
     for k in range(int(gains.vertical.forecast_cycles)):
-        upr_cycle(s, g, 0.005 * (k + 1), h, -40.0, drift_m_s, 0.005, True)
+        upr_cycle(s, g, 0.005 * (k + 1), h, -40.0, drift_m_s, 0.005, True, 0.0)
     assert s[U_IP] == 7
     return s[U_T_MAX]
 
@@ -88,9 +93,33 @@ def test_withdrawal_needs_the_time_the_forecast_left(kept_t_max_s, program_on):
 def test_ip9_programme_grows_at_its_rate(rate_m_s2, v_pr_m_s):
     g = pack_gains(_with(ip9_speed_rate_m_s2=rate_m_s2))
     s = new_upr(8)
-    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True)  # open loop over: ip 8 -> 9
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # open loop over: ip 8 -> 9
     assert s[U_IP] == 9
-    upr_cycle(s, g, 3.0, 780.0, -30.5, 0.0, 0.005, True)
+    upr_cycle(s, g, 3.0, 780.0, -30.5, 0.0, 0.005, True, 0.0)
     assert s[U_IP] == 9
     assert s[U_V_PR] == pytest.approx(v_pr_m_s, abs=1e-12)
     assert s[U_DV] == pytest.approx(30.5 - v_pr_m_s, abs=1e-12)
+
+
+def _final_segment(gains, t_after_s):
+    """UPR from ip = 8 to ip = 11 at Vr = -8 m/s; V_pr ``t_after_s`` after the transition."""
+    g = pack_gains(gains)
+    s = new_upr(8)
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # loops closed: ip 9
+    upr_cycle(s, g, 2.0, 100.0, -40.0, 0.0, 0.005, True, 0.0)  # dt_it < 0: ip 10
+    assert s[U_IP] == 10
+    upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, 0.0)  # eq. (3) below V_cpc + dV0: ip 11
+    assert s[U_IP] == 11
+    if t_after_s > 0:
+        upr_cycle(s, g, 3.0 + t_after_s, 9.0, -8.0, 0.0, 0.005, True, 0.0)
+    return s[U_V_PR]
+
+
+@pytest.mark.parametrize("catch_up, v_entry_m_s, v_one_t_m_s", [
+    (0.0, 4.5, 2.0 + 2.5 / math.e), (0.5, 6.25, None), (1.0, 8.0, 2.0 + 6.0 / math.e)])
+def test_final_programme_starts_from_its_share_of_the_speed_excess(catch_up, v_entry_m_s,
+                                                                   v_one_t_m_s):
+    gains = _with(dv0_catch_up=catch_up)
+    assert _final_segment(gains, 0.0) == pytest.approx(v_entry_m_s, abs=1e-12)
+    if v_one_t_m_s is not None:
+        assert _final_segment(gains, 0.6) == pytest.approx(v_one_t_m_s, abs=1e-12)
