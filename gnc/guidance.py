@@ -17,7 +17,9 @@ that height):
 * eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
-  ``V_pr = V_cpc + dV0 exp(-t / T)``, t from the transition;
+  ``V_pr = (V_cpc + dV0' exp(-t / T)) / (1 + k_w max(0, V_h - V_h,free))``, t from the
+  transition, ``dV0' = dV0 + k_c max(0, |Vr| - V_cpc - dV0)`` at it (the paper's law: the
+  catch-up k_c and the drift slowdown k_w are 0);
 * TCD law, eq. (4): ``Del(1) = Del_ip + S_vr dV + S_int int(dV) dt`` with ``dV = -Vr_nav - V_pr``
   the descent-speed excess (V_pr a magnitude, Vr up-positive), settings per segment ip = 9, 10, 11.
 
@@ -55,9 +57,9 @@ from .gains_array import (
     V_FORECAST,
     V_G,
     V_H_K,
+    V_IP9_RATE,
     V_IP11_FREE,
     V_IP11_SLOW,
-    V_IP9_RATE,
     V_IT_LEAD,
     V_OPEN_LOOP,
     V_T_MAX,

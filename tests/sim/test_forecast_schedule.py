@@ -19,7 +19,10 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   Delta V0 = 2.5 m/s, T = 0.6 s, entered (ip 10 -> 11 at h = h_k + 0.1 m, where eq. (3) gives
   0.86 m/s <= V_cpc + Delta V0) at Vr = -8 m/s: Delta V0' = 2.5 + k (8 - 4.5), so V_pr at entry
   is 4.5 m/s for the paper (k = 0), 6.25 for k = 0.5 and 8 for k = 1 (the speed itself); one T
-  later 2 + 2.5 / e = 2.91970 m/s and 2 + 6 / e = 4.20728 m/s (k = 1).
+  later 2 + 2.5 / e = 2.91970 m/s and 2 + 6 / e = 4.20728 m/s (k = 1);
+* the final segment's drift slowdown divides that programme by ``1 + k max(0, V_h - V_h,free)``:
+  with k = 0.5 s/m and V_h,free = 1 m/s, at 3 m/s sideways 4.5 / 2 = 2.25 m/s at entry, at
+  0.8 m/s (below the free speed) 4.5 m/s; the paper's k = 0 gives 4.5 m/s at any drift.
 """
 
 from __future__ import annotations
@@ -101,14 +104,14 @@ def test_ip9_programme_grows_at_its_rate(rate_m_s2, v_pr_m_s):
     assert s[U_DV] == pytest.approx(30.5 - v_pr_m_s, abs=1e-12)
 
 
-def _final_segment(gains, t_after_s):
+def _final_segment(gains, t_after_s, horizontal_m_s=0.0):
     """UPR from ip = 8 to ip = 11 at Vr = -8 m/s; V_pr ``t_after_s`` after the transition."""
     g = pack_gains(gains)
     s = new_upr(8)
     upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # loops closed: ip 9
     upr_cycle(s, g, 2.0, 100.0, -40.0, 0.0, 0.005, True, 0.0)  # dt_it < 0: ip 10
     assert s[U_IP] == 10
-    upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, 0.0)  # eq. (3) below V_cpc + dV0: ip 11
+    upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, horizontal_m_s)  # eq. (3): ip 11
     assert s[U_IP] == 11
     if t_after_s > 0:
         upr_cycle(s, g, 3.0 + t_after_s, 9.0, -8.0, 0.0, 0.005, True, 0.0)
@@ -123,3 +126,11 @@ def test_final_programme_starts_from_its_share_of_the_speed_excess(catch_up, v_e
     assert _final_segment(gains, 0.0) == pytest.approx(v_entry_m_s, abs=1e-12)
     if v_one_t_m_s is not None:
         assert _final_segment(gains, 0.6) == pytest.approx(v_one_t_m_s, abs=1e-12)
+
+
+@pytest.mark.parametrize("slowdown_s_per_m, horizontal_m_s, v_entry_m_s", [
+    (0.0, 3.0, 4.5), (0.5, 3.0, 2.25), (0.5, 0.8, 4.5)])
+def test_final_programme_slows_down_while_a_drift_is_left(slowdown_s_per_m, horizontal_m_s,
+                                                          v_entry_m_s):
+    gains = _with(ip11_drift_slowdown_s_per_m=slowdown_s_per_m, ip11_drift_free_m_s=1.0)
+    assert _final_segment(gains, 0.0, horizontal_m_s) == pytest.approx(v_entry_m_s, abs=1e-12)
