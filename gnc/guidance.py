@@ -77,7 +77,8 @@ U_T_MAX = 20
 U_DV0_11 = 21
 U_SIZE = 22
 """``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered); ``s[U_T_MAX]`` [s] the
-t_max of the forecast at "Start" (NaN: started past ip = 6, no forecast flown)."""
+t_max of the forecast at "Start" (NaN: started past ip = 6, no forecast flown); ``s[U_DV0_11]``
+[m/s] the final segment's Delta V0', set at the ip 10 -> 11 transition."""
 
 
 def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
