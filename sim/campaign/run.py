@@ -46,17 +46,19 @@ Backend = LocalBackend | DaskBackend
 
 @contextmanager
 def campaign_backend(workers: int | None = None, scheduler: str | None = None,
-                     cluster_timeout_s: float = CLUSTER_TIMEOUT_S) -> Iterator[Backend]:
+                     cluster_timeout_s: float = CLUSTER_TIMEOUT_S,
+                     n_cases: int = 10**9) -> Iterator[Backend]:
     """One process pool (or Dask connection) for several campaigns: ``run_campaign(backend=)``.
 
     A study or a verification flies one campaign per gain set and fault class; a fresh spawn
     pool for each costs its workers' start-up (about 2 s: the imports and the cached kernels),
     more than a 20-case campaign flies. The BLAS thread variables stay set while it is open,
-    since a ``ProcessPoolExecutor`` spawns its workers as work arrives.
+    since a ``ProcessPoolExecutor`` spawns its workers as work arrives. ``n_cases`` caps the
+    local workers (a campaign of its own starts no more workers than it has cases).
     """
     with single_thread_env():
         backend = (DaskBackend(scheduler, cluster_timeout_s) if scheduler is not None
-                   else LocalBackend(capped_workers(workers, 10**9)))
+                   else LocalBackend(capped_workers(workers, n_cases)))
         try:
             yield backend
         finally:
@@ -183,10 +185,8 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
         if not n_todo:
             backend = None
         elif backend is None:  # connect first: nothing is written for a campaign that cannot start
-            stack.enter_context(single_thread_env())
-            backend = (DaskBackend(scheduler, cluster_timeout_s) if scheduler is not None
-                       else LocalBackend(capped_workers(workers, n_todo)))
-            stack.callback(backend.close)
+            backend = stack.enter_context(
+                campaign_backend(workers, scheduler, cluster_timeout_s, n_cases=n_todo))
         if run_dir is not None:
             store = RunStore(run_dir, chash)
             store.start({"format": FORMAT, "versions": versions(), "config": config.to_dict(),
