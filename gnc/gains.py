@@ -110,6 +110,15 @@ class VerticalGains:
     0: eq. (5) whatever the drift)."""
     ip11_drift_free_m_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.5, 4.0, "vertical")
     """[m/s] V_h,free: horizontal speed below which the final segment does not slow down."""
+    ip11_funnel_s: float = tunable(nonnegative(range=(0.0, 100.0)), 0.0, 3.0, "vertical")
+    """[s] tau_f of the final segment's contact funnel: the programmed speed is at most
+    ``V_cpc + max(0, h - h_f) / tau_f``, so it reaches V_cpc at the contact height whatever time
+    eq. (5) has had to decay: a catch-up or a slowdown starts the final segment faster or lower,
+    and the time-based programme then meets the ground before it has come down (the paper's law
+    is 0: no funnel)."""
+    ip11_funnel_floor_m: float = tunable(nonnegative(range=(0.0, 100.0)), 0.0, 3.0, "vertical")
+    """[m] h_f: the navigated height at which the funnel reaches V_cpc, the height of first
+    contact (only with a funnel)."""
 
     def __post_init__(self) -> None:
         if self.a_pr_m_s2 <= self.gravity_m_s2:

@@ -18,8 +18,9 @@ that height):
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
   ``V_pr = (V_cpc + dV0' exp(-t / T)) / (1 + k_w max(0, V_h - V_h,free))``, t from the
-  transition, ``dV0' = dV0 + k_c max(0, |Vr| - V_cpc - dV0)`` at it (the paper's law: the
-  catch-up k_c and the drift slowdown k_w are 0);
+  transition, ``dV0' = dV0 + k_c max(0, |Vr| - V_cpc - dV0)`` at it, and at most the contact
+  funnel ``V_cpc + max(0, h_nav - h_f) / tau_f`` (the paper's law: the catch-up k_c, the drift
+  slowdown k_w and the funnel tau_f are 0);
 * TCD law, eq. (4): ``Del(1) = Del_ip + S_vr dV + S_int int(dV) dt`` with ``dV = -Vr_nav - V_pr``
   the descent-speed excess (V_pr a magnitude, Vr up-positive), settings per segment ip = 9, 10, 11.
 
@@ -58,7 +59,9 @@ from .gains_array import (
     V_G,
     V_H_K,
     V_IP9_RATE,
+    V_IP11_FLOOR,
     V_IP11_FREE,
+    V_IP11_FUNNEL,
     V_IP11_SLOW,
     V_IT_LEAD,
     V_OPEN_LOOP,
@@ -195,6 +198,8 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s)
     elif ip == 11:
         v_pr = g[V_CPC] + s[U_DV0_11] * math.exp(-(t_s - s[U_MODE_T + 11]) / g[V_DV_T])
         v_pr /= 1.0 + g[V_IP11_SLOW] * max(horizontal_m_s - g[V_IP11_FREE], 0.0)
+        if g[V_IP11_FUNNEL] > 0.0:
+            v_pr = min(v_pr, g[V_CPC] + max(h_m - g[V_IP11_FLOOR], 0.0) / g[V_IP11_FUNNEL])
     seg = SEG9 + (ip - 9) * SEG_N
     dv = -vr_m_s - v_pr
     s[U_V_PR], s[U_DV] = v_pr, dv

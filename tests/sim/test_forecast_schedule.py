@@ -22,7 +22,11 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   later 2 + 2.5 / e = 2.91970 m/s and 2 + 6 / e = 4.20728 m/s (k = 1);
 * the final segment's drift slowdown divides that programme by ``1 + k max(0, V_h - V_h,free)``:
   with k = 0.5 s/m and V_h,free = 1 m/s, at 3 m/s sideways 4.5 / 2 = 2.25 m/s at entry, at
-  0.8 m/s (below the free speed) 4.5 m/s; the paper's k = 0 gives 4.5 m/s at any drift.
+  0.8 m/s (below the free speed) 4.5 m/s; the paper's k = 0 gives 4.5 m/s at any drift;
+* the contact funnel caps that programme at ``V_cpc + max(0, h - h_f) / tau_f``: with
+  tau_f = 2 s and h_f = 1.2 m, one T after entry (eq. (5): 2.91970 m/s) at h = 9 m the cap is
+  2 + 7.8 / 2 = 5.9 m/s (eq. (5) stands), at h = 2 m it is 2 + 0.8 / 2 = 2.4 m/s, at 1 m (below
+  h_f) V_cpc = 2 m/s; the paper's tau_f = 0 (no funnel) gives 2.91970 m/s at any height.
 """
 
 from __future__ import annotations
@@ -104,8 +108,9 @@ def test_ip9_programme_grows_at_its_rate(rate_m_s2, v_pr_m_s):
     assert s[U_DV] == pytest.approx(30.5 - v_pr_m_s, abs=1e-12)
 
 
-def _final_segment(gains, t_after_s, horizontal_m_s=0.0):
-    """UPR from ip = 8 to ip = 11 at Vr = -8 m/s; V_pr ``t_after_s`` after the transition."""
+def _final_segment(gains, t_after_s, horizontal_m_s=0.0, h_after_m=9.0):
+    """UPR from ip = 8 to ip = 11 at Vr = -8 m/s; V_pr ``t_after_s`` after the transition, at
+    the navigated height ``h_after_m``."""
     g = pack_gains(gains)
     s = new_upr(8)
     upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # loops closed: ip 9
@@ -114,7 +119,7 @@ def _final_segment(gains, t_after_s, horizontal_m_s=0.0):
     upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, horizontal_m_s)  # eq. (3): ip 11
     assert s[U_IP] == 11
     if t_after_s > 0:
-        upr_cycle(s, g, 3.0 + t_after_s, 9.0, -8.0, 0.0, 0.005, True, 0.0)
+        upr_cycle(s, g, 3.0 + t_after_s, h_after_m, -8.0, 0.0, 0.005, True, 0.0)
     return s[U_V_PR]
 
 
@@ -134,3 +139,11 @@ def test_final_programme_slows_down_while_a_drift_is_left(slowdown_s_per_m, hori
                                                           v_entry_m_s):
     gains = _with(ip11_drift_slowdown_s_per_m=slowdown_s_per_m, ip11_drift_free_m_s=1.0)
     assert _final_segment(gains, 0.0, horizontal_m_s) == pytest.approx(v_entry_m_s, abs=1e-12)
+
+
+@pytest.mark.parametrize("funnel_s, h_m, v_pr_m_s", [
+    (0.0, 2.0, 2.0 + 2.5 / math.e), (2.0, 9.0, 2.0 + 2.5 / math.e), (2.0, 2.0, 2.4),
+    (2.0, 1.0, 2.0)])
+def test_final_programme_is_capped_by_the_contact_funnel(funnel_s, h_m, v_pr_m_s):
+    gains = _with(ip11_funnel_s=funnel_s, ip11_funnel_floor_m=1.2)
+    assert _final_segment(gains, 0.6, h_after_m=h_m) == pytest.approx(v_pr_m_s, abs=1e-12)

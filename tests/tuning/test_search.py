@@ -19,9 +19,9 @@ from marsbrake.tuning.search_space import search_space, select, tunable_dimensio
 EXPECTED = {
     # the groups and what they hold
     # A_pr, h_k, t_max (below, above Vn_min, drift floor), the intense-braking lead, the ip = 9
-    # speed rate, V_cpc, dV0, T, the final segment's catch-up and drift slowdown (factor, free
-    # speed); S_vr, S_int x 3
-    "vertical": 13 + 2 * 3,
+    # speed rate, V_cpc, dV0, T, the final segment's catch-up, drift slowdown (factor, free
+    # speed) and contact funnel (time constant, floor); S_vr, S_int x 3
+    "vertical": 15 + 2 * 3,
     "horizontal": 3,                # kvn, its integral, F_max
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
     "lte": 3,
