@@ -29,7 +29,8 @@ COLUMNS = ("gains", "grid", "grid_vertical_m_s", "grid_drift_m_s", "grid_height_
            "vn0_m_s", "h0_m", "heuristic_fuel_kg", "warmup_fuel_kg", "optimal_fuel_kg",
            "bound_fuel_kg", "ratio", "heuristic_time_s", "optimal_time_s", "gravity_loss_kg",
            *(f"fuel_ip{ip}_kg" for ip in MODES), "heuristic_landed", "status", "reason")
-SUMMARY_COLUMNS = ("gains", "n", "n_solved", "median_ratio", "min_ratio", "max_ratio")
+SUMMARY_COLUMNS = ("gains", "n", "n_solved", "median_ratio", "min_ratio", "max_ratio",
+                   "median_ratio_by_grid")
 
 
 def _flat(row: dict[str, Any]) -> dict[str, Any]:
@@ -42,6 +43,8 @@ def _flat(row: dict[str, Any]) -> dict[str, Any]:
 def _cell(x: Any) -> str:
     if x is None:
         return ""
+    if isinstance(x, dict):
+        return ", ".join(f"{k} {_cell(v)}" for k, v in x.items())
     if isinstance(x, float):
         return f"{x:.4g}" if abs(x) < 10 else f"{x:.2f}"
     return str(x)
@@ -57,6 +60,8 @@ def table_csv(res: CompareResult) -> str:
     for name, s in res.summary.items():
         w.writerow({"gains": name, "grid": "median over the states",
                     "ratio": "" if s["median_ratio"] is None else s["median_ratio"]})
+        for grid, median in s["median_ratio_by_grid"].items():
+            w.writerow({"gains": name, "grid": f"median over the {grid} states", "ratio": median})
     return buf.getvalue()
 
 

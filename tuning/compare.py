@@ -167,7 +167,8 @@ class CompareResult:
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Median, min and max ratio per gain set, over the rows with an optimum."""
+    """Median (over all states and per grid), min and max ratio per gain set, over the rows with
+    an optimum."""
     out: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(r["gains"] for r in rows):
         mine = [r for r in rows if r["gains"] == name]
@@ -177,6 +178,9 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         out[name] = {
             "n": len(mine), "n_solved": len(ok),
             "median_ratio": float(np.median(ratios)) if ok else None,
+            # the parachute grid alone is issue 12's baseline: separation where the forecast puts it
+            "median_ratio_by_grid": {g: float(np.median([r["ratio"] for r in ok if r["grid"] == g]))
+                                     for g in dict.fromkeys(r["grid"] for r in ok)},
             "min_ratio": float(ratios.min()) if ok else None,
             "max_ratio": float(ratios.max()) if ok else None,
             "worst": None if worst is None else {k: worst[k] for k in (

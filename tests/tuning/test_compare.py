@@ -3,6 +3,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from marsbrake.gnc.gains import PAPER_GAINS, gains_dir
@@ -63,6 +64,10 @@ def test_quick_rows_bracket_the_heuristic(quick):
     s = doc["summary"]["paper"]
     assert s["min_ratio"] <= s["median_ratio"] <= s["max_ratio"]
     assert s["n_solved"] == EXPECTED["quick_states"]
+    # the per-grid median, recomputed from the rows (issue 12's baseline is the parachute grid)
+    grids = {r["grid"] for r in doc["rows"]}
+    assert s["median_ratio_by_grid"] == {g: pytest.approx(float(np.median(
+        [r["ratio"] for r in doc["rows"] if r["grid"] == g]))) for g in grids}
 
 
 def test_quick_figures(quick):
@@ -171,5 +176,5 @@ def test_fuel_study_writes_its_files(tmp_path):
                 "figures/fuel_ratio.png", "figures/fuel_phases.png"):
         assert (tmp_path / rel).stat().st_size > 100, rel
     csv_lines = (tmp_path / "tables/fuel_ratio.csv").read_text().splitlines()
-    # header, then per committed set its states and its median row
-    assert len(csv_lines) == 1 + len(gain_sets()) * (EXPECTED["quick_states"] + 1)
+    # header, then per committed set its states, its median row and one per grid (quick: one)
+    assert len(csv_lines) == 1 + len(gain_sets()) * (EXPECTED["quick_states"] + 2)
