@@ -43,6 +43,7 @@ from .gains_array import (
     C1_W_LOW,
     D_TCC_MAX,
     H_F_MAX,
+    H_F_MAX_W,
     H_KVN,
     H_KVN_INT,
     H_VN_LEAD,
@@ -144,7 +145,7 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
     fx = g[H_KVN] * ex + g[H_KVN_INT] * k[K_INT_VN]
     fy = g[H_KVN] * ey + g[H_KVN_INT] * k[K_INT_VN + 1]
     fi = math.sqrt(fx * fx + fy * fy)
-    f_max = g[H_F_MAX]
+    f_max = g[H_F_MAX_W] if on else g[H_F_MAX]
     if fi > f_max:
         fx, fy = fx * f_max / fi, fy * f_max / fi
     else:  # anti-windup: integrate only while the tilt is not limited

@@ -204,6 +204,12 @@ class HorizontalGains:
     of navigation attitude error); below it the direction is X_l."""
     f_max_rad: float = tunable(positive(), 5.0 * _DEG, 25.0 * _DEG, "horizontal")
     """[rad] F_max, limit of the required deviation from the vertical (paper: 15 deg)."""
+    f_max_withdrawal_rad: float = tunable(positive(), 5.0 * _DEG, 30.0 * _DEG, "horizontal")
+    """[rad] the limit while the withdrawal's speed programme is on (ip = 9, t < t_max): its
+    sideways acceleration is ``g_m tan F`` at the thrust that holds the weight, where a weak
+    chamber's torque is the least of the flight; F_max then holds again for the drift nulled in
+    intense braking at two or more times that thrust (the paper's law is F_max: its analysis of
+    the manoeuvre takes 20 deg, sec. 3.2.2, its law one limit of 15 deg)."""
     tilt_rate_max_rad_s: float = positive()
     """[rad/s] W_max, rate limit of the programmed tilt (paper Fig. 10: 10 deg/s)."""
 

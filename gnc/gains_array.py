@@ -95,6 +95,7 @@ H_VN_MIN = index("horizontal.vn_min_m_s")
 H_VN_LEAD = index("horizontal.vn_zero_lead_s")
 H_DRIFT_ATT = index("horizontal.drift_attitude_error_rad")
 H_F_MAX = index("horizontal.f_max_rad")
+H_F_MAX_W = index("horizontal.f_max_withdrawal_rad")
 H_W_MAX = index("horizontal.tilt_rate_max_rad_s")
 # C_2 and C_1
 L_DEAD = index("lte.dead_zone_rad")

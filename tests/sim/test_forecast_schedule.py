@@ -8,6 +8,10 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   = 225.5756 m, dt_it = (200 - 225.5756) / 40 = -0.63939 s; a lead of 0.5 s subtracts 0.5 s;
 * "Start" keeps the forecast's t_max: 12 s for the paper set whatever the drift; 4 s with
   ``t_max_drift_s = 4`` above Vn_min (10 m/s of drift), 12 s below it (5 m/s);
+* C_3's tilt limit: F_max of the withdrawal while its speed programme is on, F_max otherwise.
+  At rest sideways with Vn_pr = 15 m/s (kvn 2 deg/(m/s): 30 deg asked), 3 s of cycles at
+  W_max = 10 deg/s end at the limit: 15 deg for the paper (one limit), 20 deg with a withdrawal
+  limit of 20 deg; in intense braking (ip = 10) at 10 m/s sideways (20 deg asked) 15 deg;
 * C_3 at loop closure flies the withdrawal (speed program on) when the speed at closure is below
   Vn_min and the forecast left t_max_s for it: 5 m/s at closure with a kept 4 s is off, with a
   kept 12 s (or none: NaN, no forecast flown) on;
@@ -37,7 +41,7 @@ import math
 import numpy as np
 import pytest
 
-from marsbrake.gnc.control import K_OFF, K_SIZE, c3_start
+from marsbrake.gnc.control import K_OFF, K_SIZE, K_TILT, c3_cycle, c3_start
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.guidance import (
@@ -147,3 +151,18 @@ def test_final_programme_slows_down_while_a_drift_is_left(slowdown_s_per_m, hori
 def test_final_programme_is_capped_by_the_contact_funnel(funnel_s, h_m, v_pr_m_s):
     gains = _with(ip11_funnel_s=funnel_s, ip11_funnel_floor_m=1.2)
     assert _final_segment(gains, 0.6, h_after_m=h_m) == pytest.approx(v_pr_m_s, abs=1e-12)
+
+
+@pytest.mark.parametrize("f_withdrawal_deg, ip, vx_m_s, tilt_deg", [
+    (15.0, 9, 0.0, 15.0), (20.0, 9, 0.0, 20.0), (20.0, 10, 10.0, 15.0)])
+def test_withdrawal_tilts_to_its_own_limit(f_withdrawal_deg, ip, vx_m_s, tilt_deg):
+    gains = dataclasses.replace(PAPER, horizontal=dataclasses.replace(
+        PAPER.horizontal, f_max_withdrawal_rad=math.radians(f_withdrawal_deg)))
+    g = pack_gains(gains)
+    k = np.zeros(K_SIZE)
+    c3_start(k, g, 5.0, 0.0, -40.0, math.radians(2.0), 12.0)  # withdrawal along +X_l
+    assert k[K_OFF] == 0.0
+    q, w, cmd = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.zeros(12)
+    for i in range(600):  # 3 s at 5 ms
+        c3_cycle(k, g, ip, 1.0 + 0.005 * i, 10.0, vx_m_s, 0.0, q, w, 0.005, cmd)
+    assert math.degrees(math.hypot(k[K_TILT], k[K_TILT + 1])) == pytest.approx(tilt_deg, abs=1e-9)

@@ -22,7 +22,7 @@ EXPECTED = {
     # speed rate, V_cpc, dV0, T, the final segment's catch-up, drift slowdown (factor, free
     # speed) and contact funnel (time constant, floor); S_vr, S_int x 3
     "vertical": 15 + 2 * 3,
-    "horizontal": 3,                # kvn, its integral, F_max
+    "horizontal": 4,                # kvn, its integral, F_max, F_max of the withdrawal
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
     "lte": 3,
     # closed forms of the toy objective: sum (u - c)^2, minimum 0 at c
