@@ -33,7 +33,13 @@ from marsbrake.studies.cmd_verify import check_campaign_options
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap, verify
-from marsbrake.tuning.objective import EXCESSES, FAULT_MIXES, CampaignObjective, Evaluation
+from marsbrake.tuning.objective import (
+    EXCESSES,
+    FAULT_MIXES,
+    MARGIN,
+    CampaignObjective,
+    Evaluation,
+)
 from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
 from marsbrake.tuning.search_space import search_space
 
@@ -63,6 +69,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fault-mix", choices=FAULT_MIXES, dest="fault_mix",
                         help="a faulty search case flies every fault of --faults together "
                              "(default) or each one in turn")
+    parser.add_argument("--margin", type=float, metavar="M",
+                        help=f"share by which the search tightens the touchdown limits "
+                             f"(default {MARGIN}; the verification judges the limits themselves)")
     parser.add_argument("--seed", type=int, metavar="S",
                         help=f"seed of the search's cases and of the optimiser "
                              f"(default {SEED_DEFAULT})")
@@ -114,6 +123,8 @@ def _search_meta(args: argparse.Namespace) -> dict:
             if not meta["faults"]:
                 raise UsageError(f"{option} needs --faults")
             meta[key] = getattr(args, key)
+    if args.margin is not None:
+        meta["margin"] = args.margin
     if args.start is not None:
         meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
                                                                             args.start)))
@@ -122,7 +133,7 @@ def _search_meta(args: argparse.Namespace) -> dict:
 
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
-                         "start", "fault_share", "fault_mix", "history")
+                         "start", "fault_share", "fault_mix", "margin", "history")
              if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
@@ -155,6 +166,11 @@ def run(args: argparse.Namespace) -> int:
     if mix not in FAULT_MIXES:
         raise ConfigError("history.fault_mix", f"must be one of {', '.join(FAULT_MIXES)}, "
                                                f"got {mix!r}")
+    margin = meta.get("margin", MARGIN)
+    if (not isinstance(margin, (int, float)) or isinstance(margin, bool)
+            or not 0.0 <= margin <= 0.5):
+        raise ConfigError("history.margin" if args.resume else "--margin",
+                          f"must be a number within [0, 0.5], got {margin!r}")
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
              if meta.get("start_gains") else base)
@@ -177,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,
-                               float(share), mix) as objective:
+                               float(share), mix, float(margin)) as objective:
             result = run_search(objective, space.to_unit(start), settings, history,
                                 progress=not args.no_progress,
                                 status=lambda: f"{objective.landings_per_s:.0f} landings/s")

@@ -112,13 +112,15 @@ class Evaluation:
 
 
 def evaluate_outcomes(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits,
-                      fuel_fallback_kg: float) -> Evaluation:
+                      fuel_fallback_kg: float, margin: float = MARGIN) -> Evaluation:
     """Score the outcomes of one candidate (see the module docstring); always finite.
 
     ``fuel_fallback_kg`` stands for the fuel of a case without a finite fuel figure (the fuel
-    budget: such a case also carries the ``flight`` excess).
+    budget: such a case also carries the ``flight`` excess); ``margin`` tightens the limits
+    (:func:`case_excess`).
     """
-    excess = np.array([case_excess(o, limits) for o in outcomes]).reshape(-1, len(EXCESSES))
+    excess = np.array([case_excess(o, limits, margin=margin)
+                       for o in outcomes]).reshape(-1, len(EXCESSES))
     fuel = np.array([o.fuel_kg if math.isfinite(o.fuel_kg) else fuel_fallback_kg
                      for o in outcomes])
     penalty = PENALTY_KG * float(np.mean(huber(excess).sum(axis=1))) if len(outcomes) else 0.0
@@ -171,16 +173,20 @@ class CampaignObjective:
     fault_mix
         ``together``: a faulty case flies every fault of ``base.faults`` at once; ``each``: one
         of them, in turn (a compounded fault is no proxy for either: docs/tuning.md).
+    margin
+        Share by which the touchdown limits are tightened (:func:`case_excess`).
     """
 
     def __init__(self, space: SearchSpace, base: CampaignConfig, workers: int | None = None,
                  scheduler: str | None = None, fault_share: float = 1.0,
-                 fault_mix: str = "together"):
+                 fault_mix: str = "together", margin: float = MARGIN):
         if not 0.0 <= fault_share <= 1.0:
             raise ValueError(f"fault_share must be within [0, 1], got {fault_share}")
         if fault_mix not in FAULT_MIXES:
             raise ValueError(f"fault_mix must be one of {FAULT_MIXES}, got {fault_mix!r}")
-        self.each = fault_mix == "each"
+        if not 0.0 <= margin < 1.0:
+            raise ValueError(f"margin must be within [0, 1), got {margin}")
+        self.each, self.margin = fault_mix == "each", margin
         self.space, self.base = space, base
         self.n_clean = base.n - round(fault_share * base.n) if base.faults else base.n
         self.workers, self.scheduler = workers, scheduler
@@ -231,7 +237,7 @@ class CampaignObjective:
         out = []
         for k in range(len(gain_sets)):
             rows = [dataclasses.replace(got[k * n + j], case_id=j) for j in range(n)]
-            ev = evaluate_outcomes(rows, self.base.limits, self.fuel_fallback_kg)
+            ev = evaluate_outcomes(rows, self.base.limits, self.fuel_fallback_kg, self.margin)
             values = dict(zip(self.space.names, map(float, self.space.values(gain_sets[k]))))
             out.append(dataclasses.replace(ev, gains=values))
         return out

@@ -80,6 +80,11 @@ def test_excess_and_penalty_are_finite_and_named():
     # 3.6 m/s against 0.8 x 3 m/s (MARGIN 0.2); 30 deg against 25 deg (not tightened)
     assert e["vertical_speed"] == pytest.approx(3.6 / 2.4 - 1)
     assert e["max_tilt"] == pytest.approx(0.2)
+    # --margin 0.1: 3.6 against 0.9 x 3 m/s; 2.6 m/s is outside 2.4 but inside 2.7
+    assert case_excess(hard, lim, margin=0.1)[0] == pytest.approx(3.6 / 2.7 - 1)
+    near = dataclasses.replace(ok, vertical_speed_m_s=2.6)
+    assert case_excess(near, lim)[0] == pytest.approx(2.6 / 2.4 - 1)
+    assert case_excess(near, lim, margin=0.1)[0] == 0.0
     assert dict(zip(EXCESSES, case_excess(lost, lim)))["flight"] == 1.0
     ev = evaluate_outcomes([ok, hard, lost], lim, fuel_fallback_kg=105.0)
     assert math.isfinite(ev.objective)

@@ -137,6 +137,15 @@ def test_each_fault_in_turn_flies_one_fault_a_case():
     assert fly_case(both, 0).faults.count(";") == 1  # together: both faults in one case
 
 
+def test_margin_is_a_share_within_half(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for value in ("0.7", "-0.1", "nan"):
+        assert main(["tune", "--margin", value, "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--margin" in err[0] and "within [0, 0.5]" in err[0], err
+    assert not (tmp_path / "g").exists() and not (tmp_path / "runs").exists()
+
+
 def test_fault_mix_needs_faults(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["tune", "--fault-mix", "each", "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
