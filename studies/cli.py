@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 from marsbrake.studies.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Interrupted, UsageError
@@ -55,8 +56,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate_as_interrupt(signum, frame):
+    """SIGTERM (``kill``, a batch scheduler) stops a command as Ctrl-C does."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
+    """Entry point of the console script; returns the exit code.
+
+    As the console script (``argv`` None), SIGTERM raises ``KeyboardInterrupt``: the command's
+    process pool is shut down on the way out (Python's default for SIGTERM ends the main
+    process at once and leaves the pool's workers flying their queued cases).
+    """
+    if argv is None:
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((a for a in argv if a in COMMANDS), "")
     prefix = f"marsbrake {command}".strip()
