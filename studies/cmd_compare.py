@@ -130,7 +130,8 @@ def format_result(res: CompareResult) -> str:
         lines.append(f"gains {name}: ratio median {_num(s['median_ratio'], '.3f')}, min "
                      f"{_num(s['min_ratio'], '.3f')}, max {_num(s['max_ratio'], '.3f')} "
                      f"({s['n_solved']}/{s['n']} states solved)"
-                     + "".join(f"; median {g} {m:.3f}" for g, m in s["median_ratio_by_grid"].items()))
+                     + "".join(f"; median {g} {m:.3f}"
+                               for g, m in s["median_ratio_by_grid"].items()))
     lines.append(f"wall time {res.wall_time_s:.1f} s")
     return "\n".join(lines)
 

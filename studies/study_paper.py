@@ -34,7 +34,8 @@ from marsbrake.studies.study_kit import StudyOutputs
 NAME = "paper"
 G_M_S2 = 3.711
 PHI_MAX_RAD, W_MAX_RAD_S, T_MAN_S = math.radians(20.0), math.radians(10.0), 12.0
-FIG10_GAINS = {"horizontal.f_max_rad": PHI_MAX_RAD,
+# the analysis of sec. 3.2.2: 20 deg in the withdrawal and, reversed, in intense braking
+FIG10_GAINS = {"horizontal.f_max_rad": PHI_MAX_RAD, "horizontal.f_max_withdrawal_rad": PHI_MAX_RAD,
                "horizontal.kvn_rad_per_m_s": math.radians(10.0)}
 IP_CLOSED = 9
 

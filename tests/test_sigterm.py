@@ -1,14 +1,14 @@
 """SIGTERM stops a command as Ctrl-C does, and takes its process pool with it.
 
-Here the process is the point, so ``marsbrake tune`` runs as a subprocess. Expected (``studies/cli.py``,
-``studies/cmd_tune.py``): exit code 4 (interrupted), one line naming ``--resume``, no gain file,
-and none of the pool's worker processes left once the command has exited (Python's default for
-SIGTERM ends the main process alone; its workers went on flying their queued cases).
+Here the process is the point, so ``marsbrake tune`` runs as a subprocess. Expected
+(``studies/cli.py``, ``studies/cmd_tune.py``): exit code 4 (interrupted), one line naming
+``--resume``, no gain file, and none of the pool's worker processes left once the command has
+exited (Python's default for SIGTERM ends the main process alone; its workers went on flying
+their queued cases).
 """
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys

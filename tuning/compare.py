@@ -167,8 +167,7 @@ class CompareResult:
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Median (over all states and per grid), min and max ratio per gain set, over the rows with
-    an optimum."""
+    """Median (over all states and per grid), min and max ratio per set, rows with an optimum."""
     out: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(r["gains"] for r in rows):
         mine = [r for r in rows if r["gains"] == name]

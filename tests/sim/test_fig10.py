@@ -55,10 +55,12 @@ def test_fig10_deflection_distance():
 
 
 def test_fig10_in_the_loop():
-    """The closed loop with F_max = 20 deg and no perturbation: the horizontal speed gained when
-    the tilt first reaches 20 deg is the closed form for A = g_m (attitude lag, the thrust's
-    vertical share and the speed program's own ramp make it approximate)."""
+    """The closed loop with F_max = 20 deg (the withdrawal's too) and no perturbation: the
+    horizontal speed gained when the tilt first reaches 20 deg is the closed form for A = g_m
+    (attitude lag, the thrust's vertical share and the speed program's own ramp make it
+    approximate)."""
     gains = load_gains().with_values(**{"horizontal.f_max_rad": PHI_MAX,
+                                        "horizontal.f_max_withdrawal_rad": PHI_MAX,
                                         "horizontal.kvn_rad_per_m_s": math.radians(10.0)})
     sc = load_scenario("paper-withdrawal").with_state(drift_m_s=0.0,
                              body_rate_B_rad_s=(0.0, 0.0, 0.0), cm_offset_B_m=(0.0, 0.0, 0.0),
