@@ -185,6 +185,18 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
     lte_levels(g, er, w_nav, w_pr, cmd)
 
 
+@flight_function
+def c3_trim_rad(k, g):
+    """[rad] the larger |S int(Er) dt + DelK_0| of the two tilt axes with ip = 9's settings.
+
+    The integral part of the TCC command: the torque the drive holds against, standing.
+    """
+    trim = 0.0
+    for j in range(2):
+        trim = max(trim, abs(g[SEG9 + S_S + j] * k[K_INT_ER + j] + g[SEG9 + S_DELK + j]))
+    return trim
+
+
 @flight_function(inline="always")
 def _flag(s, zone):
     return 0 if abs(s) <= zone else (1 if s > 0 else -1)

@@ -119,10 +119,24 @@ class VerticalGains:
     ip11_funnel_floor_m: float = tunable(nonnegative(range=(0.0, 100.0)), 0.0, 3.0, "vertical")
     """[m] h_f: the navigated height at which the funnel reaches V_cpc, the height of first
     contact (only with a funnel)."""
+    trim_share_max: float = tunable(nonnegative(range=(0.0, 1.0)), 0.0, 1.0, "vertical")
+    """[-] share of the TCC range that the standing trim may take in intense braking: the trim
+    ``S int(Er) dt + DelK_0`` of ip = 9, where the thrust holds the weight, grows with the thrust
+    (a weak chamber's or an offset centre of mass's torque does, the TCC's shift per degree does
+    not), so intense braking at A uses ``A / g_m`` times it. Where that exceeds this share, A is
+    lowered to ``share * TCC_max * g_m / trim``, but not below ``a_pr_min_m_s2``, and held from
+    ip = 9 -> 10 on: the drive keeps range to turn the lander (the paper's law is 0: A_pr
+    whatever the trim)."""
+    a_pr_min_m_s2: float = tunable(positive(range=(0.1, 100.0)), 5.5, 10.0, "vertical")
+    """[m/s^2] the least acceleration of intense braking the trim may set (only with a trim
+    share; at most A_pr)."""
 
     def __post_init__(self) -> None:
         if self.a_pr_m_s2 <= self.gravity_m_s2:
             raise ConfigError("vertical.a_pr_m_s2", "must be > vertical.gravity_m_s2 (braking)")
+        if self.a_pr_min_m_s2 <= self.gravity_m_s2:
+            raise ConfigError("vertical.a_pr_min_m_s2",
+                              "must be > vertical.gravity_m_s2 (braking)")
 
     @property
     def dt_tr_s(self) -> float:

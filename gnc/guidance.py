@@ -10,11 +10,13 @@ that height):
   paper's law when it equals ``t_max_s``), or ``drift_null_factor`` times the constant-rate time
   the drift needs (:func:`drift_null_time_s`) if that is longer (the paper's law: factor 0);
   the t_max of "Start" is kept (``U_T_MAX``): a withdrawal is flown only if it left t_max_s;
-* intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A_pr - g_m)`` (the print has "h_k 0.5 +"),
+* intense-braking forecast: ``h_it = h_k + 0.5 Vr^2 / (A - g_m)`` (the print has "h_k 0.5 +"),
   ``dt_it = (h - h_it) / |Vr| - it_lead``; ip 9 -> 10 when dt_it < 0 (the paper's law: no lead);
+  A is A_pr, or less where the standing TCC trim of ip = 9 would take more than ``trim_share_max``
+  of the TCC range at A (the paper's law: A_pr whatever the trim), held from ip 9 -> 10 on;
 * ip = 9: ``V_pr = |Vr_9| + ip9_speed_rate (t - t_9)`` from the speed at loop closure (the
   paper's law: rate 0, a constant-rate descent);
-* eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A_pr - g_m))``
+* eq. (3), the programmed speed of intense braking: ``V_pr = sqrt(2 (h_nav - h_k)(A - g_m))``
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
   ``V_pr = (V_cpc + dV0' exp(-t / T)) / (1 + k_w max(0, V_h - V_h,free))``, t from the
@@ -39,6 +41,7 @@ import math
 import numpy as np
 
 from .gains_array import (
+    D_TCC_MAX,
     D_TCD_MAX,
     D_TCD_MIN,
     H_F_MAX,
@@ -49,6 +52,7 @@ from .gains_array import (
     SEG9,
     SEG_N,
     V_A_PR,
+    V_A_PR_MIN,
     V_CPC,
     V_DEL_WARMUP,
     V_DRIFT_NULL,
@@ -67,6 +71,7 @@ from .gains_array import (
     V_OPEN_LOOP,
     V_T_MAX,
     V_T_MAX_DRIFT,
+    V_TRIM_SHARE,
     V_WARMUP,
     Y_TIMES,
 )
@@ -78,10 +83,13 @@ U_IP, U_COUNT, U_V_PR9, U_INTEGRAL, U_MODE_T = 0, 1, 2, 3, 4
 U_V_PR, U_DV, U_DT_TR, U_DT_IT = 16, 17, 18, 19
 U_T_MAX = 20
 U_DV0_11 = 21
-U_SIZE = 22
+U_A_IT = 22
+U_SIZE = 23
 """``s[U_MODE_T + ip]`` [s] is the start of mode ip (NaN: not entered); ``s[U_T_MAX]`` [s] the
 t_max of the forecast at "Start" (NaN: started past ip = 6, no forecast flown); ``s[U_DV0_11]``
-[m/s] the final segment's Delta V0', set at the ip 10 -> 11 transition."""
+[m/s] the final segment's Delta V0', set at the ip 10 -> 11 transition; ``s[U_A_IT]``
+[m/s^2] the acceleration of intense braking, set in ip = 9
+(:func:`intense_braking_acceleration`)."""
 
 
 def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
@@ -92,7 +100,7 @@ def new_upr(ip0: int, t0_s: float = 0.0) -> np.ndarray:
     s = np.zeros(U_SIZE)
     s[U_MODE_T:U_MODE_T + 12] = np.nan
     s[U_IP], s[U_V_PR9], s[U_MODE_T + ip0] = ip0, np.nan, t0_s
-    s[U_V_PR], s[U_DT_TR], s[U_DT_IT], s[U_T_MAX] = np.nan, np.nan, np.nan, np.nan
+    s[U_V_PR], s[U_DT_TR], s[U_DT_IT], s[U_T_MAX], s[U_A_IT] = (np.nan,) * 5
     return s
 
 
@@ -135,20 +143,35 @@ def engine_start_height(g, vr_m_s, drift_m_s):
 
 
 @flight_function
-def intense_braking_forecast(g, h_m, vr_m_s):
-    """[s] dt_it = (h - h_it) / |Vr| - it_lead, the time left before intense braking."""
+def intense_braking_acceleration(g, trim_rad):
+    """[m/s^2] A of intense braking: A_pr, lowered where the TCC trim would outgrow its share.
+
+    ``trim_rad`` [rad] the larger standing TCC trim of the two tilt axes in ip = 9, where the
+    thrust holds the weight: at A it becomes ``A / g_m`` times that (``trim_share_max``).
+    """
+    a = g[V_A_PR]
+    if g[V_TRIM_SHARE] > 0.0 and trim_rad > 0.0:
+        a_trim = g[V_TRIM_SHARE] * g[D_TCC_MAX] * g[V_G] / trim_rad
+        a = min(a, max(a_trim, g[V_A_PR_MIN]))
+    return a
+
+
+@flight_function
+def intense_braking_forecast(g, a_m_s2, h_m, vr_m_s):
+    """[s] dt_it = (h - h_it) / |Vr| - it_lead, the time left before intense braking at A."""
     speed = max(abs(vr_m_s), 1e-3)
-    h_it = g[V_H_K] + 0.5 * vr_m_s * vr_m_s / (g[V_A_PR] - g[V_G])
+    h_it = g[V_H_K] + 0.5 * vr_m_s * vr_m_s / (a_m_s2 - g[V_G])
     return (h_m - h_it) / speed - g[V_IT_LEAD]
 
 
 @flight_function
-def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s):
+def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s, trim_rad):
     """Advance the mode logic by one cycle and form the TCD command [rad] (eq. 4).
 
     ``h_m``, ``vr_m_s``: navigation height and vertical speed (up positive); ``drift_m_s``: the
     horizontal speed for the engine-start forecast; ``dvdm_fix``: the navigation has had a DVDM
-    solution (ip 5 -> 6); ``horizontal_m_s``: the navigation's horizontal speed (ip = 11).
+    solution (ip 5 -> 6); ``horizontal_m_s``: the navigation's horizontal speed (ip = 11);
+    ``trim_rad``: C_3's standing TCC trim (:func:`intense_braking_acceleration`, ip = 9).
     """
     ip = int(s[U_IP])
     s[U_DT_TR] = s[U_DT_IT] = math.nan
@@ -176,7 +199,8 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s)
         s[U_MODE_T + 9] = t_s
         s[U_V_PR9] = abs(vr_m_s)
     if ip == 9:
-        s[U_DT_IT] = intense_braking_forecast(g, h_m, vr_m_s)
+        s[U_A_IT] = intense_braking_acceleration(g, trim_rad)
+        s[U_DT_IT] = intense_braking_forecast(g, s[U_A_IT], h_m, vr_m_s)
         if s[U_DT_IT] < 0:
             ip = 10
             s[U_MODE_T + 10] = t_s
@@ -186,7 +210,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s)
         return g[V_DEL_WARMUP] if ip >= 3 else g[D_TCD_MIN]
     v_pr = 0.0
     if ip == 10:
-        v_pr = math.sqrt(2.0 * max(h_m - g[V_H_K], 0.0) * (g[V_A_PR] - g[V_G]))
+        v_pr = math.sqrt(2.0 * max(h_m - g[V_H_K], 0.0) * (s[U_A_IT] - g[V_G]))
         if v_pr <= g[V_CPC] + g[V_DV0]:
             ip = 11
             s[U_IP] = 11

@@ -24,11 +24,13 @@ from .control import (
     c3_cycle,
     c3_observe_drift,
     c3_start,
+    c3_trim_rad,
     drift_speed,
 )
 from .gains import GainSet
 from .gains_array import H_DRIFT_ATT, pack_gains
 from .guidance import (
+    U_A_IT,
     U_DT_IT,
     U_DT_TR,
     U_DV,
@@ -160,7 +162,7 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
                     o[O_STOPPED] = 1.0
 
     cmd[M_TCD] = upr_cycle(us, g, t_s, h, vr, drift_speed(ks, vx, vy), dt, ns[N_FIXES] > 0,
-                           math.sqrt(vx * vx + vy * vy))
+                           math.sqrt(vx * vx + vy * vy), c3_trim_rad(ks, g))
     ip = int(us[U_IP])
     if o[O_STOPPED] != 0.0:
         cmd[M_TCC1] = cmd[M_TCC2] = 0.0
@@ -174,7 +176,7 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
             attitude = 3.0 * sigma if sigma == sigma else g[H_DRIFT_ATT]
             c3_start(ks, g, vx, vy, vr, attitude, us[U_T_MAX])
         t9 = us[U_MODE_T + 9]
-        dt_it = intense_braking_forecast(g, h, vr)
+        dt_it = intense_braking_forecast(g, us[U_A_IT], h, vr)
         c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)
         cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0, 0.0
     else:

@@ -30,7 +30,15 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
 * the contact funnel caps that programme at ``V_cpc + max(0, h - h_f) / tau_f``: with
   tau_f = 2 s and h_f = 1.2 m, one T after entry (eq. (5): 2.91970 m/s) at h = 9 m the cap is
   2 + 7.8 / 2 = 5.9 m/s (eq. (5) stands), at h = 2 m it is 2 + 0.8 / 2 = 2.4 m/s, at 1 m (below
-  h_f) V_cpc = 2 m/s; the paper's tau_f = 0 (no funnel) gives 2.91970 m/s at any height.
+  h_f) V_cpc = 2 m/s; the paper's tau_f = 0 (no funnel) gives 2.91970 m/s at any height;
+* the trim share lowers intense braking's A to ``share TCC_max g_m / trim``, at least A_pr,min:
+  with share 0.7, TCC_max = 45 deg, A_pr = 9, A_pr,min = 6.5 m/s^2, a trim of 10 deg keeps 9
+  (0.7 * 45 * 3.711 / 10 = 11.690), 15 deg gives 7.7931, 20 deg the floor 6.5 (5.8447); the
+  paper's share 0 keeps 9 at any trim. The trim is C_3's larger ``|S int(Er) dt + DelK_0|``: with
+  ip = 9's S = 1.5 1/s, DelK_0 = 0 and integrals (0.1, -0.3) rad s it is 0.45 rad. Flown, A holds
+  from ip 9 -> 10 on: at 15 deg of trim the switch at h = 100 m, Vr = -40 m/s (h_it = 10 + 1600 /
+  (2 (7.7931 - 3.711)) = 205.98 m) gives eq. (3) ``sqrt(2 * 90 * 4.0821)`` = 27.107 m/s, and
+  later, with no trim, at h = 50 m ``sqrt(2 * 40 * 4.0821)`` = 18.071 m/s.
 """
 
 from __future__ import annotations
@@ -41,7 +49,15 @@ import math
 import numpy as np
 import pytest
 
-from marsbrake.gnc.control import K_OFF, K_SIZE, K_TILT, c3_cycle, c3_start
+from marsbrake.gnc.control import (
+    K_INT_ER,
+    K_OFF,
+    K_SIZE,
+    K_TILT,
+    c3_cycle,
+    c3_start,
+    c3_trim_rad,
+)
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.gains_array import pack_gains
 from marsbrake.gnc.guidance import (
@@ -50,6 +66,7 @@ from marsbrake.gnc.guidance import (
     U_T_MAX,
     U_V_PR,
     engine_start_height,
+    intense_braking_acceleration,
     intense_braking_forecast,
     new_upr,
     upr_cycle,
@@ -66,10 +83,11 @@ def _with(**vertical):
 
 def test_intense_braking_lead_is_subtracted_from_the_forecast():
     assert EXPECTED["dt_it_s"] == pytest.approx(-0.63939, abs=1e-5)
-    assert intense_braking_forecast(pack_gains(PAPER), 200.0, -40.0) == pytest.approx(
+    a = PAPER.vertical.a_pr_m_s2
+    assert intense_braking_forecast(pack_gains(PAPER), a, 200.0, -40.0) == pytest.approx(
         EXPECTED["dt_it_s"], abs=1e-9)
     led = pack_gains(_with(it_lead_s=EXPECTED["lead_s"]))
-    assert intense_braking_forecast(led, 200.0, -40.0) == pytest.approx(
+    assert intense_braking_forecast(led, a, 200.0, -40.0) == pytest.approx(
         EXPECTED["dt_it_s"] - EXPECTED["lead_s"], abs=1e-9)
 
 
@@ -80,7 +98,7 @@ def _started_t_max(gains, drift_m_s):
     h = engine_start_height(g, -40.0, drift_m_s) - 1.0
     assert math.isnan(s[U_T_MAX])
     for k in range(int(gains.vertical.forecast_cycles)):
-        upr_cycle(s, g, 0.005 * (k + 1), h, -40.0, drift_m_s, 0.005, True, 0.0)
+        upr_cycle(s, g, 0.005 * (k + 1), h, -40.0, drift_m_s, 0.005, True, 0.0, 0.0)
     assert s[U_IP] == 7
     return s[U_T_MAX]
 
@@ -104,9 +122,9 @@ def test_withdrawal_needs_the_time_the_forecast_left(kept_t_max_s, program_on):
 def test_ip9_programme_grows_at_its_rate(rate_m_s2, v_pr_m_s):
     g = pack_gains(_with(ip9_speed_rate_m_s2=rate_m_s2))
     s = new_upr(8)
-    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # open loop over: ip 8 -> 9
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0, 0.0)  # open loop over: ip 8 -> 9
     assert s[U_IP] == 9
-    upr_cycle(s, g, 3.0, 780.0, -30.5, 0.0, 0.005, True, 0.0)
+    upr_cycle(s, g, 3.0, 780.0, -30.5, 0.0, 0.005, True, 0.0, 0.0)
     assert s[U_IP] == 9
     assert s[U_V_PR] == pytest.approx(v_pr_m_s, abs=1e-12)
     assert s[U_DV] == pytest.approx(30.5 - v_pr_m_s, abs=1e-12)
@@ -117,13 +135,13 @@ def _final_segment(gains, t_after_s, horizontal_m_s=0.0, h_after_m=9.0):
     the navigated height ``h_after_m``."""
     g = pack_gains(gains)
     s = new_upr(8)
-    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0)  # loops closed: ip 9
-    upr_cycle(s, g, 2.0, 100.0, -40.0, 0.0, 0.005, True, 0.0)  # dt_it < 0: ip 10
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0, 0.0)  # loops closed: ip 9
+    upr_cycle(s, g, 2.0, 100.0, -40.0, 0.0, 0.005, True, 0.0, 0.0)  # dt_it < 0: ip 10
     assert s[U_IP] == 10
-    upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, horizontal_m_s)  # eq. (3): ip 11
+    upr_cycle(s, g, 3.0, 10.1, -8.0, 0.0, 0.005, True, horizontal_m_s, 0.0)  # eq. (3): ip 11
     assert s[U_IP] == 11
     if t_after_s > 0:
-        upr_cycle(s, g, 3.0 + t_after_s, h_after_m, -8.0, 0.0, 0.005, True, 0.0)
+        upr_cycle(s, g, 3.0 + t_after_s, h_after_m, -8.0, 0.0, 0.005, True, 0.0, 0.0)
     return s[U_V_PR]
 
 
@@ -166,3 +184,25 @@ def test_withdrawal_tilts_to_its_own_limit(f_withdrawal_deg, ip, vx_m_s, tilt_de
     for i in range(600):  # 3 s at 5 ms
         c3_cycle(k, g, ip, 1.0 + 0.005 * i, 10.0, vx_m_s, 0.0, q, w, 0.005, cmd)
     assert math.degrees(math.hypot(k[K_TILT], k[K_TILT + 1])) == pytest.approx(tilt_deg, abs=1e-9)
+
+
+@pytest.mark.parametrize("share, trim_deg, a_m_s2", [
+    (0.7, 10.0, 9.0), (0.7, 15.0, 0.7 * 45.0 * 3.711 / 15.0), (0.7, 20.0, 6.5), (0.0, 20.0, 9.0)])
+def test_trim_share_lowers_intense_braking(share, trim_deg, a_m_s2):
+    g = pack_gains(_with(a_pr_m_s2=9.0, a_pr_min_m_s2=6.5, trim_share_max=share))
+    assert intense_braking_acceleration(g, math.radians(trim_deg)) == pytest.approx(a_m_s2,
+                                                                                    abs=1e-12)
+
+
+def test_trim_is_the_larger_integral_part_and_holds_through_intense_braking():
+    g = pack_gains(_with(a_pr_m_s2=9.0, a_pr_min_m_s2=6.5, trim_share_max=0.7))
+    k = np.zeros(K_SIZE)
+    k[K_INT_ER], k[K_INT_ER + 1] = 0.1, -0.3
+    assert c3_trim_rad(k, g) == pytest.approx(0.45, abs=1e-12)
+    s = new_upr(8)
+    upr_cycle(s, g, 1.0, 800.0, -30.0, 0.0, 0.005, True, 0.0, math.radians(15.0))  # ip = 9
+    upr_cycle(s, g, 2.0, 100.0, -40.0, 0.0, 0.005, True, 0.0, math.radians(15.0))  # ip = 10
+    assert s[U_IP] == 10
+    assert s[U_V_PR] == pytest.approx(27.107, abs=1e-3)
+    upr_cycle(s, g, 3.0, 50.0, -30.0, 0.0, 0.005, True, 0.0, 0.0)
+    assert s[U_V_PR] == pytest.approx(18.071, abs=1e-3)

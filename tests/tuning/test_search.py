@@ -20,8 +20,8 @@ EXPECTED = {
     # the groups and what they hold
     # A_pr, h_k, t_max (below, above Vn_min, drift floor), the intense-braking lead, the ip = 9
     # speed rate, V_cpc, dV0, T, the final segment's catch-up, drift slowdown (factor, free
-    # speed) and contact funnel (time constant, floor); S_vr, S_int x 3
-    "vertical": 15 + 2 * 3,
+    # speed), contact funnel (time constant, floor) and trim share (share, least A); S_vr, S_int x 3
+    "vertical": 17 + 2 * 3,
     "horizontal": 4,                # kvn, its integral, F_max, F_max of the withdrawal
     "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
     "lte": 3,
