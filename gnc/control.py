@@ -46,6 +46,7 @@ from .gains_array import (
     H_F_MAX_W,
     H_KVN,
     H_KVN_INT,
+    H_TRIM_EXP,
     H_VN_LEAD,
     H_VN_MIN,
     H_VN_PR,
@@ -59,6 +60,7 @@ from .gains_array import (
     S_T,
     SEG9,
     SEG_N,
+    V_G,
     V_T_MAX,
 )
 from .jit import flight_function
@@ -68,10 +70,14 @@ from .quaternion import qmul, tilt_program
 # C_3 state: started, withdrawal direction (2), speed program off, integrals of the speed and
 # attitude errors (2 + 2), programmed tilt (2), previous Q_pr stored, previous Q_pr (4); then what
 # the TMI shows of this cycle: Vn_pr (2), Er (3); the mode of the previous cycle; the integral of
-# the navigated horizontal velocity before loop closure (2) and its duration
+# the navigated horizontal velocity before loop closure (2) and its duration; the specific force
+# over g_m, filtered (the thrust ratio n of the trim's schedule; 0: not yet measured)
 K_STARTED, K_DIR, K_OFF, K_INT_VN, K_INT_ER, K_TILT, K_HAS_PREV, K_Q_PREV = 0, 1, 3, 4, 6, 8, 10, 11
 K_VN_PR, K_ER, K_IP_PREV, K_DRIFT, K_DRIFT_T = 15, 17, 20, 21, 23
-K_SIZE = 24
+K_THRUST = 24
+K_SIZE = 25
+THRUST_FILTER_S = 0.1
+"""[s] time constant of the specific-force filter of the trim's schedule: the drives' lag."""
 
 
 @flight_function
@@ -129,8 +135,12 @@ def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad, forecast_t_max_s)
 
 
 @flight_function
-def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, cmd):
-    """One cycle of C_3 and C_2: TCC1, TCC2 into ``cmd[1:3]``, the LTE levels into ``cmd[4:12]``."""
+def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s,
+             specific_force_m_s2, cmd):
+    """One cycle of C_3 and C_2: TCC1, TCC2 into ``cmd[1:3]``, the LTE levels into ``cmd[4:12]``.
+
+    ``specific_force_m_s2`` [m/s^2] the IMU's specific force of the cycle (the trim's schedule).
+    """
     on = (k[K_OFF] == 0.0 and ip == 9 and t_since_closure_s < g[V_T_MAX]
           and not dt_it_s < g[H_VN_LEAD])
     if on:
@@ -173,14 +183,20 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
     k[K_HAS_PREV] = 1.0
     k[K_Q_PREV], k[K_Q_PREV + 1], k[K_Q_PREV + 2], k[K_Q_PREV + 3] = p0, p1, p2, p3
 
+    n = specific_force_m_s2 / g[V_G]
+    if k[K_THRUST] == 0.0:
+        k[K_THRUST] = n
+    else:
+        k[K_THRUST] += (n - k[K_THRUST]) * min(dt_s / THRUST_FILTER_S, 1.0)
+    schedule = max(k[K_THRUST], 0.1) ** g[H_TRIM_EXP]  # n^p; 1.0 for the paper's p = 0
     seg = SEG9 + (ip - 9) * SEG_N
     tcc_max = g[D_TCC_MAX]
     for j in range(2):  # Y_b -> TCC2 (cmd[2]), Z_b -> TCC1 (cmd[1])
         axis = j + 1
         c = g[seg + S_SN + j] * (er[axis] - g[seg + S_T + j] * (w_nav[axis] - w_pr[axis]))
-        c += g[seg + S_S + j] * k[K_INT_ER + j] + g[seg + S_DELK + j]
+        c += schedule * (g[seg + S_S + j] * k[K_INT_ER + j] + g[seg + S_DELK + j])
         if abs(c) < tcc_max or c * er[axis] < 0:
-            k[K_INT_ER + j] += er[axis] * dt_s
+            k[K_INT_ER + j] += er[axis] * dt_s / schedule
         cmd[2 - j] = min(max(c, -tcc_max), tcc_max)
     lte_levels(g, er, w_nav, w_pr, cmd)
 
@@ -189,7 +205,8 @@ def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s, c
 def c3_trim_rad(k, g):
     """[rad] the larger |S int(Er) dt + DelK_0| of the two tilt axes with ip = 9's settings.
 
-    The integral part of the TCC command: the torque the drive holds against, standing.
+    The integral part of the TCC command where the thrust holds the weight (n = 1 of its
+    schedule): the torque the drive holds against, standing.
     """
     trim = 0.0
     for j in range(2):

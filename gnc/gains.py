@@ -226,6 +226,13 @@ class HorizontalGains:
     the manoeuvre takes 20 deg, sec. 3.2.2, its law one limit of 15 deg)."""
     tilt_rate_max_rad_s: float = positive()
     """[rad/s] W_max, rate limit of the programmed tilt (paper Fig. 10: 10 deg/s)."""
+    trim_thrust_exponent: float = tunable(nonnegative(range=(0.0, 1.0)), 0.0, 1.0, "attitude")
+    """[-] p: the TCC trim ``S int(Er) dt + DelK_0`` is scheduled on the thrust as ``n^p``, n the
+    specific force over g_m (1 where the thrust holds the weight), the integral taking ``Er / n^p``:
+    a weak chamber's or an offset centre of mass's torque is proportional to the thrust, and at
+    p = 1 the trim follows a change of thrust at once instead of at the integral's pace, which
+    after the TCD's fall in the final segment leaves the trim of intense braking standing
+    (the paper's law is 0: the trim an angle, whatever the thrust)."""
 
 
 @dataclass(frozen=True)

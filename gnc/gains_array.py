@@ -99,6 +99,7 @@ H_DRIFT_ATT = index("horizontal.drift_attitude_error_rad")
 H_F_MAX = index("horizontal.f_max_rad")
 H_F_MAX_W = index("horizontal.f_max_withdrawal_rad")
 H_W_MAX = index("horizontal.tilt_rate_max_rad_s")
+H_TRIM_EXP = index("horizontal.trim_thrust_exponent")
 # C_2 and C_1
 L_DEAD = index("lte.dead_zone_rad")
 L_ROLL_DEAD = index("lte.roll_dead_zone_rad")

@@ -177,7 +177,9 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
             c3_start(ks, g, vx, vy, vr, attitude, us[U_T_MAX])
         t9 = us[U_MODE_T + 9]
         dt_it = intense_braking_forecast(g, us[U_A_IT], h, vr)
-        c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt, cmd)
+        specific_force = math.sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]) / dt
+        c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt,
+                 specific_force, cmd)
         cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0, 0.0
     else:
         if ip >= 5 and ns[N_FIXES] > 0:  # the drift, for the withdrawal direction

@@ -72,6 +72,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--margin", type=float, metavar="M",
                         help=f"share by which the search tightens the touchdown limits "
                              f"(default {MARGIN}; the verification judges the limits themselves)")
+    parser.add_argument("--sigma", type=float, metavar="S",
+                        help=f"CMA-ES initial step in the unit cube of the bounds (default "
+                             f"{SearchSettings.sigma0}; smaller to refine a good --start)")
     parser.add_argument("--seed", type=int, metavar="S",
                         help=f"seed of the search's cases and of the optimiser "
                              f"(default {SEED_DEFAULT})")
@@ -125,6 +128,8 @@ def _search_meta(args: argparse.Namespace) -> dict:
             meta[key] = getattr(args, key)
     if args.margin is not None:
         meta["margin"] = args.margin
+    if args.sigma is not None:
+        meta["sigma"] = args.sigma
     if args.start is not None:
         meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
                                                                             args.start)))
@@ -133,7 +138,7 @@ def _search_meta(args: argparse.Namespace) -> dict:
 
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
-                         "start", "fault_share", "fault_mix", "margin", "history")
+                         "start", "fault_share", "fault_mix", "margin", "sigma", "history")
              if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
@@ -171,11 +176,17 @@ def run(args: argparse.Namespace) -> int:
             or not 0.0 <= margin <= 0.5):
         raise ConfigError("history.margin" if args.resume else "--margin",
                           f"must be a number within [0, 0.5], got {margin!r}")
+    sigma = meta.get("sigma", SearchSettings.sigma0)
+    if (not isinstance(sigma, (int, float)) or isinstance(sigma, bool)
+            or not 0.0 < sigma <= 0.5):
+        raise ConfigError("history.sigma" if args.resume else "--sigma",
+                          f"must be a number within (0, 0.5], got {sigma!r}")
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
              if meta.get("start_gains") else base)
     space = search_space(start, meta["params"])
-    settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]))
+    settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]),
+                              sigma0=float(sigma))
     quick = BUDGETS.get(meta["budget"], BUDGETS["quick"])
     n_verify = quick[2] if args.verify_n is None else args.verify_n
     n_fault = quick[3] if args.verify_fault_n is None else args.verify_fault_n

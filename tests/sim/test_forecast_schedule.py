@@ -38,7 +38,12 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   ip = 9's S = 1.5 1/s, DelK_0 = 0 and integrals (0.1, -0.3) rad s it is 0.45 rad. Flown, A holds
   from ip 9 -> 10 on: at 15 deg of trim the switch at h = 100 m, Vr = -40 m/s (h_it = 10 + 1600 /
   (2 (7.7931 - 3.711)) = 205.98 m) gives eq. (3) ``sqrt(2 * 90 * 4.0821)`` = 27.107 m/s, and
-  later, with no trim, at h = 50 m ``sqrt(2 * 40 * 4.0821)`` = 18.071 m/s.
+  later, with no trim, at h = 50 m ``sqrt(2 * 40 * 4.0821)`` = 18.071 m/s;
+* the trim's thrust schedule ``n^p``: upright on the programme (Er = 0, W = 0) with the Y_b
+  integral at 0.1 rad s, S = 1.5 1/s (ip = 9) and DelK_0 = 0, the TCC2 command is the trim
+  alone, 0.15 rad at p = 0 (the paper's law, whatever the thrust); at a specific force of twice
+  g_m (n = 2, the filter's first value) 0.3 rad at p = 1 and 0.15 * sqrt(2) = 0.21213 rad at
+  p = 0.5. One 5 ms cycle after a step from n = 1 to 2 the filter (0.1 s) holds 1.05.
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ from marsbrake.gnc.control import (
     K_INT_ER,
     K_OFF,
     K_SIZE,
+    K_THRUST,
     K_TILT,
     c3_cycle,
     c3_start,
@@ -71,6 +77,7 @@ from marsbrake.gnc.guidance import (
     new_upr,
     upr_cycle,
 )
+from marsbrake.gnc.quaternion import tilt_program
 
 PAPER = load_gains()
 EXPECTED = {"dt_it_s": (200.0 - (10.0 + 1600.0 / (2 * 3.711))) / 40.0, "lead_s": 0.5,
@@ -182,7 +189,7 @@ def test_withdrawal_tilts_to_its_own_limit(f_withdrawal_deg, ip, vx_m_s, tilt_de
     assert k[K_OFF] == 0.0
     q, w, cmd = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.zeros(12)
     for i in range(600):  # 3 s at 5 ms
-        c3_cycle(k, g, ip, 1.0 + 0.005 * i, 10.0, vx_m_s, 0.0, q, w, 0.005, cmd)
+        c3_cycle(k, g, ip, 1.0 + 0.005 * i, 10.0, vx_m_s, 0.0, q, w, 0.005, 3.711, cmd)
     assert math.degrees(math.hypot(k[K_TILT], k[K_TILT + 1])) == pytest.approx(tilt_deg, abs=1e-9)
 
 
@@ -206,3 +213,19 @@ def test_trim_is_the_larger_integral_part_and_holds_through_intense_braking():
     assert s[U_V_PR] == pytest.approx(27.107, abs=1e-3)
     upr_cycle(s, g, 3.0, 50.0, -30.0, 0.0, 0.005, True, 0.0, 0.0)
     assert s[U_V_PR] == pytest.approx(18.071, abs=1e-3)
+
+
+@pytest.mark.parametrize("exponent, n, tcc2_rad", [
+    (0.0, 2.0, 0.15), (1.0, 2.0, 0.3), (0.5, 2.0, 0.15 * math.sqrt(2.0)), (1.0, 1.0, 0.15)])
+def test_trim_is_scheduled_on_the_thrust(exponent, n, tcc2_rad):
+    gains = dataclasses.replace(PAPER, horizontal=dataclasses.replace(
+        PAPER.horizontal, trim_thrust_exponent=exponent))
+    g = pack_gains(gains)
+    k = np.zeros(K_SIZE)
+    k[K_INT_ER] = 0.1
+    q, w, cmd = np.array(tilt_program(0.0, 0.0)), np.zeros(3), np.zeros(12)  # upright
+    c3_cycle(k, g, 9, 1.0, 10.0, 0.0, 0.0, q, w, 0.005, n * 3.711, cmd)
+    assert cmd[2] == pytest.approx(tcc2_rad, abs=1e-12)
+    assert k[K_INT_ER] == pytest.approx(0.1, abs=1e-15)  # Er = 0: the integral stands
+    c3_cycle(k, g, 9, 1.005, 10.0, 0.0, 0.0, q, w, 0.005, 2.0 * n * 3.711, cmd)
+    assert k[K_THRUST] == pytest.approx(n * 1.05, abs=1e-12)

@@ -23,7 +23,7 @@ EXPECTED = {
     # speed), contact funnel (time constant, floor) and trim share (share, least A); S_vr, S_int x 3
     "vertical": 17 + 2 * 3,
     "horizontal": 4,                # kvn, its integral, F_max, F_max of the withdrawal
-    "attitude": 6 * 3,              # Sn, T, S per axis (2) and segment (3)
+    "attitude": 6 * 3 + 1,          # Sn, T, S per axis (2) and segment (3); the trim schedule
     "lte": 3,
     # closed forms of the toy objective: sum (u - c)^2, minimum 0 at c
     "toy_centre": (0.3, 0.7, 0.55),

@@ -137,12 +137,16 @@ def test_each_fault_in_turn_flies_one_fault_a_case():
     assert fly_case(both, 0).faults.count(";") == 1  # together: both faults in one case
 
 
-def test_margin_is_a_share_within_half(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("option, values, rule", [
+    ("--margin", ("0.7", "-0.1", "nan"), "within [0, 0.5]"),
+    ("--sigma", ("0", "0.6", "-0.1", "nan"), "within (0, 0.5]")])
+def test_margin_and_sigma_are_shares_within_half(tmp_path, capsys, monkeypatch, option, values,
+                                                 rule):
     monkeypatch.chdir(tmp_path)
-    for value in ("0.7", "-0.1", "nan"):
-        assert main(["tune", "--margin", value, "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
+    for value in values:
+        assert main(["tune", option, value, "--out", "g/x.toml"]) == EXPECTED["exit_bad_input"]
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "--margin" in err[0] and "within [0, 0.5]" in err[0], err
+        assert len(err) == 1 and option in err[0] and rule in err[0], err
     assert not (tmp_path / "g").exists() and not (tmp_path / "runs").exists()
 
 
