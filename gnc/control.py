@@ -15,7 +15,10 @@ The error
 quaternion ``Pe = conj(Q_nav) * Q_pr`` gives ``Er_i = 2 Pe(0) Pe(i)``; the TCC command is
 ``Sn (Er - T (W_nav - W_pr)) + S int(Er) dt + DelK_0`` per tilt axis (the paper's Del_PRT(2),
 Del_PRT(3), with Sn, T, S and DelK per axis and segment), ``W_pr`` the programmed body rate from
-the change of ``Q_pr`` over the cycle.
+the change of ``Q_pr`` over the cycle. The trim ``S int(Er) dt + DelK_0`` may be scheduled on the
+thrust, ``n^p (S int(Er / n^p) dt + DelK_0)`` with n the IMU's specific force over g_m: the
+torques it holds (a weak chamber, an offset centre of mass) grow with the thrust (the paper's law:
+p = 0).
 
 C_2: the LTE flags ix, iy, iz are the signs of the PD signal ``Er - T (W - W_pr)`` about X_b,
 Y_b, Z_b where it leaves its dead zone (roll has its own, tighter, zone: the LTEs alone hold it);
