@@ -155,6 +155,21 @@ def _paths(args: argparse.Namespace, stem: str) -> tuple[Path, Path, Path]:
     return history, plot, best
 
 
+def _share(meta: dict, key: str, option: str, resumed: bool, default: float, hi: float,
+           zero: bool = True) -> float:
+    """``meta[key]`` (or ``default``), a number within [0, hi] ((0, hi] unless ``zero``).
+
+    Raises ConfigError naming the option, or the history's key when the search is resumed.
+    """
+    value = meta.get(key, default)
+    if (not isinstance(value, (int, float)) or isinstance(value, bool)
+            or not (0.0 <= value if zero else 0.0 < value) or not value <= hi):
+        bounds = f"[0, {hi:g}]" if zero else f"(0, {hi:g}]"
+        raise ConfigError(f"history.{key}" if resumed else option,
+                          f"must be a number within {bounds}, got {value!r}")
+    return float(value)
+
+
 def run(args: argparse.Namespace) -> int:
     """Search, verify, export; print the figures (wall time, landings/s, objectives)."""
     check_campaign_options(argparse.Namespace(n=None, seed=args.seed, workers=args.workers,
@@ -163,30 +178,20 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix != ".toml":
         raise UsageError(f"--out {out}: must name a .toml gain file")
     meta = _resume_meta(args) if args.resume else _search_meta(args)
-    share = meta.get("fault_share", 1.0)
-    if not isinstance(share, (int, float)) or not 0.0 <= share <= 1.0:
-        raise ConfigError("history.fault_share" if args.resume else "--fault-share",
-                          f"must be a number within [0, 1], got {share!r}")
+    share = _share(meta, "fault_share", "--fault-share", args.resume, 1.0, 1.0)
     mix = meta.get("fault_mix", "together")
     if mix not in FAULT_MIXES:
         raise ConfigError("history.fault_mix", f"must be one of {', '.join(FAULT_MIXES)}, "
                                                f"got {mix!r}")
-    margin = meta.get("margin", MARGIN)
-    if (not isinstance(margin, (int, float)) or isinstance(margin, bool)
-            or not 0.0 <= margin <= 0.5):
-        raise ConfigError("history.margin" if args.resume else "--margin",
-                          f"must be a number within [0, 0.5], got {margin!r}")
-    sigma = meta.get("sigma", SearchSettings.sigma0)
-    if (not isinstance(sigma, (int, float)) or isinstance(sigma, bool)
-            or not 0.0 < sigma <= 0.5):
-        raise ConfigError("history.sigma" if args.resume else "--sigma",
-                          f"must be a number within (0, 0.5], got {sigma!r}")
+    margin = _share(meta, "margin", "--margin", args.resume, MARGIN, 0.5)
+    sigma = _share(meta, "sigma", "--sigma", args.resume, SearchSettings.sigma0, 0.5,
+                   zero=False)
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
              if meta.get("start_gains") else base)
     space = search_space(start, meta["params"])
     settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]),
-                              sigma0=float(sigma))
+                              sigma0=sigma)
     quick = BUDGETS.get(meta["budget"], BUDGETS["quick"])
     n_verify = quick[2] if args.verify_n is None else args.verify_n
     n_fault = quick[3] if args.verify_fault_n is None else args.verify_fault_n
@@ -204,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,
-                               float(share), mix, float(margin)) as objective:
+                               share, mix, margin) as objective:
             result = run_search(objective, space.to_unit(start), settings, history,
                                 progress=not args.no_progress,
                                 status=lambda: f"{objective.landings_per_s:.0f} landings/s")
