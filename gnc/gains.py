@@ -98,9 +98,7 @@ class VerticalGains:
     """[s] T of the final segment."""
     dv0_catch_up: float = tunable(nonnegative(range=(0.0, 1.0)), 0.0, 1.0, "vertical")
     """[-] share of the speed excess at the ip = 11 transition that the final segment's programme
-    starts from: ``Delta V_0' = Delta V0 + k max(0, |Vr| s - V_cpc - Delta V0)``, ``s`` the drift
-    slowdown's divisor at the transition (so that the divided programme starts at the speed, not
-    below it: the step a drift left at ip = 11 would make overshoots upward). A descent that lags
+    starts from: ``Delta V_0' = Delta V0 + k max(0, |Vr| - V_cpc - Delta V0)``. A descent that lags
     the programme of intense braking enters ip = 11 faster than ``V_cpc + Delta V0``, and a
     programme that starts below the speed brakes it at the full TCD, which the 60 deg/s drive
     cannot take back before the ground (the paper's law is 0)."""

@@ -20,9 +20,7 @@ that height):
   (the print drops the 2 and the square root's argument);
 * final segment, eq. (5): ip 10 -> 11 when ``V_pr <= V_pr1 = V_cpc + dV0``; then
   ``V_pr = (V_cpc + dV0' exp(-t / T)) / (1 + k_w max(0, V_h - V_h,free))``, t from the
-  transition, ``dV0' = dV0 + k_c max(0, |Vr| (1 + k_w max(0, V_h - V_h,free)) - V_cpc - dV0)``
-  at it (with k_c = 1 the programme starts at the speed, the slowdown's division included), and
-  at most the contact
+  transition, ``dV0' = dV0 + k_c max(0, |Vr| - V_cpc - dV0)`` at it, and at most the contact
   funnel ``V_cpc + max(0, h_nav - h_f) / tau_f`` (the paper's law: the catch-up k_c, the drift
   slowdown k_w and the funnel tau_f are 0);
 * TCD law, eq. (4): ``Del(1) = Del_ip + S_vr dV + S_int int(dV) dt`` with ``dV = -Vr_nav - V_pr``
@@ -217,9 +215,7 @@ def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s,
             ip = 11
             s[U_IP] = 11
             s[U_MODE_T + 11] = t_s
-            # the catch-up aims at the speed the drift slowdown divides (one programme, no step)
-            slowdown = 1.0 + g[V_IP11_SLOW] * max(horizontal_m_s - g[V_IP11_FREE], 0.0)
-            excess = max(abs(vr_m_s) * slowdown - g[V_CPC] - g[V_DV0], 0.0)
+            excess = max(abs(vr_m_s) - g[V_CPC] - g[V_DV0], 0.0)
             s[U_DV0_11] = g[V_DV0] + g[V_DV0_CATCH] * excess
     if ip == 9:
         v_pr = s[U_V_PR9] + g[V_IP9_RATE] * (t_s - s[U_MODE_T + 9])

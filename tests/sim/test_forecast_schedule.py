@@ -26,10 +26,7 @@ the paper set's A_pr = 7.422 and g_m = 3.711 m/s^2, h_k = 10 m, t_max = 12 s, Vn
   later 2 + 2.5 / e = 2.91970 m/s and 2 + 6 / e = 4.20728 m/s (k = 1);
 * the final segment's drift slowdown divides that programme by ``1 + k max(0, V_h - V_h,free)``:
   with k = 0.5 s/m and V_h,free = 1 m/s, at 3 m/s sideways 4.5 / 2 = 2.25 m/s at entry, at
-  0.8 m/s (below the free speed) 4.5 m/s; the paper's k = 0 gives 4.5 m/s at any drift. The
-  catch-up aims at the divided programme: ``Delta V0' = 2.5 + k_c (8 * 2 - 4.5)`` at 3 m/s
-  sideways, so k_c = 1 starts it at the speed itself, (2 + 14) / 2 = 8 m/s, and k_c = 0.5 at
-  (2 + 8.25) / 2 = 5.125 m/s;
+  0.8 m/s (below the free speed) 4.5 m/s; the paper's k = 0 gives 4.5 m/s at any drift;
 * the contact funnel caps that programme at ``V_cpc + max(0, h - h_f) / tau_f``: with
   tau_f = 2 s and h_f = 1.2 m, one T after entry (eq. (5): 2.91970 m/s) at h = 9 m the cap is
   2 + 7.8 / 2 = 5.9 m/s (eq. (5) stands), at h = 2 m it is 2 + 0.8 / 2 = 2.4 m/s, at 1 m (below
@@ -165,13 +162,11 @@ def test_final_programme_starts_from_its_share_of_the_speed_excess(catch_up, v_e
         assert _final_segment(gains, 0.6) == pytest.approx(v_one_t_m_s, abs=1e-12)
 
 
-@pytest.mark.parametrize("slowdown_s_per_m, horizontal_m_s, catch_up, v_entry_m_s", [
-    (0.0, 3.0, 0.0, 4.5), (0.5, 3.0, 0.0, 2.25), (0.5, 0.8, 0.0, 4.5), (0.5, 3.0, 1.0, 8.0),
-    (0.5, 3.0, 0.5, 5.125)])
+@pytest.mark.parametrize("slowdown_s_per_m, horizontal_m_s, v_entry_m_s", [
+    (0.0, 3.0, 4.5), (0.5, 3.0, 2.25), (0.5, 0.8, 4.5)])
 def test_final_programme_slows_down_while_a_drift_is_left(slowdown_s_per_m, horizontal_m_s,
-                                                          catch_up, v_entry_m_s):
-    gains = _with(ip11_drift_slowdown_s_per_m=slowdown_s_per_m, ip11_drift_free_m_s=1.0,
-                  dv0_catch_up=catch_up)
+                                                          v_entry_m_s):
+    gains = _with(ip11_drift_slowdown_s_per_m=slowdown_s_per_m, ip11_drift_free_m_s=1.0)
     assert _final_segment(gains, 0.0, horizontal_m_s) == pytest.approx(v_entry_m_s, abs=1e-12)
 
 
