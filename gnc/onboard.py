@@ -30,7 +30,6 @@ from .control import (
 from .gains import GainSet
 from .gains_array import H_DRIFT_ATT, pack_gains
 from .guidance import (
-    U_A_IT,
     U_DT_IT,
     U_DT_TR,
     U_DV,
@@ -38,7 +37,6 @@ from .guidance import (
     U_MODE_T,
     U_T_MAX,
     U_V_PR,
-    intense_braking_forecast,
     new_upr,
     upr_cycle,
 )
@@ -176,9 +174,9 @@ def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, r
             attitude = 3.0 * sigma if sigma == sigma else g[H_DRIFT_ATT]
             c3_start(ks, g, vx, vy, vr, attitude, us[U_T_MAX])
         t9 = us[U_MODE_T + 9]
-        dt_it = intense_braking_forecast(g, us[U_A_IT], h, vr)
         specific_force = math.sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]) / dt
-        c3_cycle(ks, g, ip, t_s - t9, dt_it, vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt,
+        # the UPR's forecast of this cycle (NaN past ip = 9, where C_3's programme is off)
+        c3_cycle(ks, g, ip, t_s - t9, us[U_DT_IT], vx, vy, ns[N_Q:N_Q + 4], ns[N_W:N_W + 3], dt,
                  specific_force, cmd)
         cmd[M_ENGINE_ON], cmd[M_SEPARATE], cmd[M_STOP] = 1.0, 1.0, 0.0
     else:

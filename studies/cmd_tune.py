@@ -155,8 +155,8 @@ def _paths(args: argparse.Namespace, stem: str) -> tuple[Path, Path, Path]:
     return history, plot, best
 
 
-def _share(meta: dict, key: str, option: str, resumed: bool, default: float, hi: float,
-           zero: bool = True) -> float:
+def _number_within(meta: dict, key: str, option: str, resumed: bool, default: float,
+                   hi: float, zero: bool = True) -> float:
     """``meta[key]`` (or ``default``), a number within [0, hi] ((0, hi] unless ``zero``).
 
     Raises ConfigError naming the option, or the history's key when the search is resumed.
@@ -178,13 +178,13 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix != ".toml":
         raise UsageError(f"--out {out}: must name a .toml gain file")
     meta = _resume_meta(args) if args.resume else _search_meta(args)
-    share = _share(meta, "fault_share", "--fault-share", args.resume, 1.0, 1.0)
+    share = _number_within(meta, "fault_share", "--fault-share", args.resume, 1.0, 1.0)
     mix = meta.get("fault_mix", "together")
     if mix not in FAULT_MIXES:
         raise ConfigError("history.fault_mix", f"must be one of {', '.join(FAULT_MIXES)}, "
                                                f"got {mix!r}")
-    margin = _share(meta, "margin", "--margin", args.resume, MARGIN, 0.5)
-    sigma = _share(meta, "sigma", "--sigma", args.resume, SearchSettings.sigma0, 0.5,
+    margin = _number_within(meta, "margin", "--margin", args.resume, MARGIN, 0.5)
+    sigma = _number_within(meta, "sigma", "--sigma", args.resume, SearchSettings.sigma0, 0.5,
                    zero=False)
     base = tomlio.from_canonical(GainSet, meta["base_gains"], "history.base_gains")
     start = (tomlio.from_canonical(GainSet, meta["start_gains"], "history.start_gains")
