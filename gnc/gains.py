@@ -14,6 +14,7 @@ angles are positive for a positive torque about their body axis (TCC1 about Z_b,
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -334,6 +335,43 @@ def gains_dir() -> Path:
 PAPER_GAINS = "paper.toml"
 
 
+def installed_gains() -> dict[str, Path]:
+    """Return the installed gain sets (``results/gains/*.toml``) by name, the paper set first."""
+    paths = sorted(gains_dir().glob("*.toml"), key=lambda p: (p.name != PAPER_GAINS, p.name))
+    return {p.stem: p for p in paths}
+
+
+def is_gains_name(value: str | Path) -> bool:
+    """Return True for a bare set name: a string without a path separator and not ``*.toml``."""
+    if not isinstance(value, str) or not value or value.endswith(".toml"):
+        return False
+    return not any(sep and sep in value for sep in ("/", os.sep, os.altsep))
+
+
+def gains_path(value: str | Path) -> Path:
+    """Return the file of a gain set given by installed name (``"tuned"``) or by path.
+
+    Raises
+    ------
+    ConfigError
+        A bare name that is no installed set (key ``gains``; the installed names listed).
+    """
+    if not is_gains_name(value):
+        return Path(value)
+    sets = installed_gains()
+    if value not in sets:
+        raise ConfigError("gains", f"no installed gain set {value!r} (installed: "
+                          f"{', '.join(sets) or 'none'}; a file needs a '/' or '.toml')")
+    return sets[value]
+
+
 def load_gains(path: str | Path | None = None) -> GainSet:
-    """Load a gain-set file (``results/gains/paper.toml`` when ``path`` is None)."""
-    return tomlio.load(GainSet, gains_dir() / PAPER_GAINS if path is None else path)
+    """Load a gain set: an installed one by name (``"paper"``, ``"tuned"``) or a TOML file.
+
+    Parameters
+    ----------
+    path
+        A bare name (no path separator, no ``.toml``) is ``results/gains/NAME.toml``; anything
+        else is a file path; None is the paper set.
+    """
+    return tomlio.load(GainSet, gains_dir() / PAPER_GAINS if path is None else gains_path(path))

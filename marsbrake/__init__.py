@@ -20,7 +20,14 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
+"""The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
+it from here)."""
+FLIGHT_SOURCE_SHA256 = "PENDING"
+"""The source digest of the code a campaign flies at this version
+(:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
+sources moved and the version did not. Record a new one with ``python -m
+marsbrake.sim.code_digest``."""
 
 _API = {
     "load_vehicle": "marsbrake.dynamics",

@@ -17,6 +17,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from marsbrake import tomlio
+
 # a landed case broke a limit; first broken one wins, in this order
 LIMIT_CAUSES = ("hard-landing", "tip-over", "horizontal-speed", "fuel-budget", "withdrawal")
 # the simulator reports these; "exception: <type>: <message>" is set by the campaign runner
@@ -39,11 +41,12 @@ class TouchdownLimits:
     never judges it.
     """
 
-    vertical_speed_max_m_s: float = 3.0
-    horizontal_speed_max_m_s: float = 2.0
-    tilt_max_deg: float = 7.0
-    fuel_fraction_max: float = 0.07
-    withdrawal_min_m: float = 80.0
+    vertical_speed_max_m_s: float = tomlio.positive(3.0, range=(0.1, 100.0))
+    horizontal_speed_max_m_s: float = tomlio.positive(2.0, range=(0.1, 100.0))
+    tilt_max_deg: float = tomlio.positive(7.0, range=(0.1, 90.0))
+    fuel_fraction_max: float = tomlio.positive(0.07, range=(1e-3, 1.0))
+    """[-] propellant burnt over the mass at the start of the flight (paper sec. 3.2.1)."""
+    withdrawal_min_m: float = tomlio.nonnegative(80.0, range=(0.0, 1e4))
     check_withdrawal: bool = True
 
 
@@ -75,7 +78,7 @@ def judge(limits: TouchdownLimits, vertical_speed_m_s: float, horizontal_speed_m
     tilt_deg
         [deg] angle of the longitudinal axis from the vertical at contact.
     fuel_fraction
-        [-] propellant used / separation mass.
+        [-] propellant burnt / the mass at the start of the flight.
     withdrawal_m
         [m] distance from the separation point (reported always, judged only when
         ``limits.check_withdrawal``).
@@ -118,7 +121,9 @@ class CaseOutcome:
     vertical_speed_m_s, horizontal_speed_m_s, tilt_deg
         Touchdown values: contact speeds [m/s] and axis tilt from the vertical [deg].
     fuel_kg, fuel_fraction
-        Propellant used [kg] and as a fraction of the separation mass.
+        Propellant burnt from the start of the flight to its end [kg] (warm-up, braking and
+        stabilisation engines, the tail-off after "Stop"), and that over the mass at the start
+        of the flight (paper sec. 3.2.1: "of the initial mass").
     withdrawal_m
         [m] horizontal distance of the touchdown point from the separation point.
     max_tilt_deg, max_chamber_thrust_difference_N
@@ -134,6 +139,9 @@ class CaseOutcome:
     nav_velocity_error_m_s, nav_height_error_m, nav_attitude_error_deg
         The navigation's errors at first contact (velocity norm, height above the ground,
         attitude angle).
+    separation_height_m
+        [m] true height of the centre of mass above the ground's origin at the separation
+        command (NaN: never separated).
     faults
         :meth:`sim.campaign.faults.FaultDraw.as_record` of the case.
     wall_time_s
@@ -169,6 +177,7 @@ class CaseOutcome:
     nav_velocity_error_m_s: float = math.nan
     nav_height_error_m: float = math.nan
     nav_attitude_error_deg: float = math.nan
+    separation_height_m: float = math.nan
     faults: str = ""
     wall_time_s: float = math.nan
 

@@ -1,8 +1,9 @@
 """The ``marsbrake`` command line: one subcommand per job, a module per subcommand.
 
-Exit codes: 0 done, 1 a check failed, 2 bad input (one line on stderr naming the key or option
-and the rule, no traceback, nothing written), 3 no solution (infeasible problem or a solver that
-did not converge), 4 interrupted by the environment (a Dask cluster lost for longer than
+Exit codes: 0 done, 1 a check failed (or a campaign worker could not start: its error in one
+line), 2 bad input (one line on stderr naming the key or option and the rule, no traceback,
+nothing written), 3 no solution (infeasible problem or a solver that did not converge), 4
+interrupted by the environment (a Dask cluster lost for longer than
 ``--cluster-timeout``; the run directory is intact and resumes with ``--resume``).
 """
 
@@ -13,8 +14,12 @@ import importlib
 import signal
 import sys
 
+from marsbrake.sim.campaign.executors import WorkerError
 from marsbrake.studies.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Interrupted, UsageError
 from marsbrake.tomlio import ConfigError
+
+EXIT_WORKER_FAILED = 1
+"""A campaign worker could not start or load its case function (its error, one line)."""
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int
 COMMANDS = {
@@ -26,6 +31,7 @@ COMMANDS = {
     "verify": "marsbrake.studies.cmd_verify",
     "compare": "marsbrake.studies.cmd_compare",
     "study": "marsbrake.studies.cmd_study",
+    "gains": "marsbrake.studies.cmd_gains",
 }
 EPILOG = ("exit codes: 0 done, 1 a check failed, 2 bad input, 3 no solution, "
           "4 interrupted (cluster lost; resume the run directory)")
@@ -82,6 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     except Interrupted as exc:
         print(f"{prefix}: interrupted: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except WorkerError as exc:
+        print(f"{prefix}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return EXIT_WORKER_FAILED
 
 
 if __name__ == "__main__":

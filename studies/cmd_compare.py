@@ -9,6 +9,7 @@ from pathlib import Path
 from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, gains_dir, load_gains
 from marsbrake.studies import checks
+from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.errors import EXIT_NO_SOLUTION, UsageError
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.compare import DISPERSED_SEED, CompareResult, run_compare
@@ -24,8 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="separation states: the built-in quick (4) or full (16 under the "
                              "parachute + 8 at fixed heights) grid, or a grid TOML file "
                              "(default: full)")
-    parser.add_argument("--gains", nargs="+", metavar="FILE",
-                        help="gain sets to fly (default: every results/gains/*.toml)")
+    parser.add_argument("--gains", nargs="+", metavar="NAME|FILE",
+                        help=f"gain sets to fly, each {GAINS_HELP} (default: every installed "
+                             "set, results/gains/*.toml)")
     parser.add_argument("--dispersed", type=int, default=0, metavar="N",
                         help="also N dispersed campaign cases per state: the ratio's mean and "
                              "p99 (default 0)")
@@ -58,7 +60,7 @@ def load_gain_sets(paths: list[str] | None) -> dict[str, GainSet]:
             raise UsageError(f"--gains: no gain set in {gains_dir()}")
     out: dict[str, GainSet] = {}
     for path in paths:
-        checks.input_file("--gains", path)
+        path = gains_argument("--gains", path)
         try:
             gains = load_gains(path)
         except ConfigError as exc:

@@ -34,6 +34,7 @@ from marsbrake.sim.campaign.run import (
     run_campaign,
 )
 from marsbrake.studies import checks
+from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import atomic_write_text
 
@@ -47,7 +48,8 @@ WORKERS_MAX = 1024
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``marsbrake montecarlo``."""
-    parser.add_argument("--gains", metavar="FILE", help="gain set TOML (default: the flight one)")
+    parser.add_argument("--gains", metavar="NAME|FILE",
+                        help=f"gain set: {GAINS_HELP} (default: paper)")
     parser.add_argument("--vehicle", metavar="FILE",
                         help="vehicle TOML (default: the reference lander)")
     parser.add_argument("--navigation", metavar="FILE",
@@ -105,7 +107,7 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
     if chunk < 1:
         raise UsageError(f"--chunk-size must be >= 1, got {chunk}")
     faults = parse_faults(args.faults)
-    gains = load_gains(checks.input_file("--gains", args.gains))
+    gains = load_gains(gains_argument("--gains", args.gains))
     vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
     nav_path = checks.input_file("--navigation", args.navigation)
     navigation = NavigationConfig.load(nav_path) if nav_path else NavigationConfig.default()

@@ -12,6 +12,7 @@ from marsbrake.sim.navigation_error import navigation_error_at_contact
 from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
 from marsbrake.studies import checks
+from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.errors import UsageError
 from marsbrake.tomlio import atomic_write_text
 
@@ -24,8 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="paper-worst", metavar="NAME|FILE",
                         help=f"a built-in scenario ({names}) or a TOML file "
                              "(default: paper-worst)")
-    parser.add_argument("--gains", metavar="FILE",
-                        help="gain set (default results/gains/paper.toml)")
+    parser.add_argument("--gains", metavar="NAME|FILE",
+                        help=f"gain set: {GAINS_HELP} (default: paper)")
     parser.add_argument("--json", metavar="OUT", help="write the report as JSON")
     parser.add_argument("--telemetry", metavar="OUT.csv", help="write the TMI array as CSV")
     parser.add_argument("--plot", metavar="OUT.png", help="draw the paper's Figs. 13-17 panels")
@@ -65,7 +66,7 @@ def format_report(name: str, report) -> str:
 
 def check_paths(args: argparse.Namespace) -> None:
     """Check every path the command reads or writes before the flight."""
-    checks.input_file("--gains", args.gains)
+    gains_argument("--gains", args.gains)
     if args.scenario.endswith(".toml") or "/" in args.scenario:
         checks.input_file("--scenario", args.scenario)
     for option in ("json", "telemetry", "plot"):

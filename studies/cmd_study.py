@@ -6,6 +6,12 @@ int`` (0 done, 1 a check failed, 3 a cell had no solution) that writes ``OUT/tab
 ``results/README.md`` lists every file). ``study all`` runs every study, goes on past a failing
 one, prints one line per study with its wall time, and returns the worst exit code. The name,
 ``--out`` and ``--workers`` are checked before any work (exit 2, one line).
+
+Nothing overwrites the record by accident: ``--out`` defaults to ``./marsbrake-results/`` (the
+repository's committed ``results/`` takes ``--out results``), every data JSON records whether
+its run was ``--quick`` (``studies/study_kit.py``, :data:`~.study_kit.QUICK_KEY`), and a
+``--quick`` run refuses, before any work, to replace a data JSON of a full-size run (exit 2, one
+line naming the file; a file without the key counts as full-size).
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ import time
 from pathlib import Path
 
 from marsbrake.sim.campaign.executors import default_workers
-from marsbrake.studies import checks
+from marsbrake.studies import checks, study_kit
 from marsbrake.studies.cmd_montecarlo import WORKERS_MAX
 from marsbrake.studies.errors import UsageError
 
@@ -32,7 +38,15 @@ STUDIES = {
     "fuel": "marsbrake.studies.study_fuel",
 }
 ALL = "all"
-DEFAULT_OUT = Path("results")
+DEFAULT_OUT = Path("marsbrake-results")
+# the data JSON of a study under OUT/data (the file a --quick run must not replace) is NAME.json
+# but for these
+DATA_FILES = {"fuel": "fuel_compare.json"}
+
+
+def data_json(out: Path, name: str) -> Path:
+    """Return the data JSON that study ``name`` writes under ``out``."""
+    return out / "data" / DATA_FILES.get(name, f"{name}.json")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,8 +56,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="the small form (seconds to a minute): a few cases a campaign")
     parser.add_argument("--out", metavar="DIR", default=str(DEFAULT_OUT),
-                        help="output root: DIR/tables, DIR/figures, DIR/data (default: results, "
-                             "in the current directory)")
+                        help="output root: DIR/tables, DIR/figures, DIR/data (default: "
+                             f"{DEFAULT_OUT}, in the current directory; the repository's "
+                             "committed results take --out results, and --quick never "
+                             "replaces a full-size run's files)")
     parser.add_argument("--workers", type=int, metavar="K",
                         help="local worker processes of the campaigns (default: the usable cores)")
 
@@ -68,7 +84,22 @@ def _check(args: argparse.Namespace) -> tuple[list[str], Path, int]:
         raise UsageError(f"study {args.name!r}: its module {STUDIES[args.name]} is not "
                          "installed in this version")
     names = list(STUDIES) if args.name == ALL else [args.name]
+    if args.quick:
+        for name in names:
+            path = data_json(out, name)
+            if path.exists() and not study_kit.is_quick_data(path):
+                raise UsageError(f"--quick: {path} holds a full-size run, which a quick run "
+                                 "does not replace (choose another --out)")
     return names, out, args.workers or default_workers()
+
+
+def _signature(path: Path) -> tuple[int, int, int] | None:
+    """Return what tells a rewritten file (inode, mtime, size), or None if it is absent."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns, st.st_size
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,8 +114,13 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             continue
         t0 = time.perf_counter()
+        written = data_json(out, name)
+        before = _signature(written)
         try:
-            code = int(module.run(out, args.quick, workers))
+            with study_kit.study_form(args.quick):
+                code = int(module.run(out, args.quick, workers))
+            if _signature(written) not in (None, before):  # written by this run
+                study_kit.stamp_quick(written, args.quick)
         except KeyboardInterrupt:
             raise
         except Exception as exc:  # noqa: BLE001 - study all goes on past a failing study

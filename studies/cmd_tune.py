@@ -5,13 +5,18 @@ The search (``--optimizer cma|de``, then a local polish) minimises the objective
 names), every candidate flying the same ``--cases`` cases (common random numbers). Each
 candidate is a row of the history CSV (``--history``, default ``runs/tune/NAME-history.csv``),
 from which ``--resume HISTORY`` continues an interrupted search to the same result (the search
-options come from the history). The best set is written to ``runs/tune/NAME-best.toml``
-(unverified), then verified beside the base set on fresh cases (another seed): clean, and each
-fault class alone. ``--start FILE`` starts the search from another set (a warm start: the best of
-an earlier search, say); the gains not searched are then the start set's, and the verification
-still compares with the base set. It is exported to ``--out`` (atomically) only when no clean
-case fails and no fault class does worse than the base set; else exit 1, naming what failed.
-Every input and output path is checked before the first flight (exit 2, one line).
+options, the verification sizes and the requirements included, come from the history). The
+best set is written to ``runs/tune/NAME-best.toml`` (unverified), then verified on the holdout
+(docs/design.md, "Evidence"): every class of the requirements file (``--requirements``, default
+``sim/data/requirements.toml``) at its size or at ``--verify-n`` / ``--verify-fault-n``, on the
+holdout slice of the best set and the code, and the base set on the same cases. ``--start FILE``
+starts the search from another set (a warm start: the best of an earlier search, say); the gains
+not searched are then the start set's, and the verification still compares with the base set.
+It is exported to ``--out`` (atomically) only when every class holds its requirement and no
+class does worse than the base set on the same cases; else exit 1, naming which class failed by
+how much. The search seeds are search-stream seeds: no search can draw a holdout case
+(:mod:`marsbrake.sim.campaign.seeds`). Every input and output path is checked before the first
+flight (exit 2, one line).
 """
 
 from __future__ import annotations
@@ -26,13 +31,20 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import parse_faults
+from marsbrake.sim.campaign.requirements import (
+    CLEAN,
+    load_requirements,
+    requirements_from_table,
+)
 from marsbrake.sim.campaign.run import campaign_backend
+from marsbrake.sim.campaign.seeds import HOLDOUT
 from marsbrake.sim.campaign.store import versions
 from marsbrake.studies import checks
+from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_verify import check_campaign_options
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import ConfigError
-from marsbrake.tuning.export import export, export_header, snap, verify
+from marsbrake.tuning.export import export, export_header, snap
 from marsbrake.tuning.objective import (
     EXCESSES,
     FAULT_MIXES,
@@ -42,13 +54,13 @@ from marsbrake.tuning.objective import (
 )
 from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
 from marsbrake.tuning.search_space import search_space
+from marsbrake.tuning.verification import class_sizes, gains_holdout_slice, verify
 
-BUDGETS = {  # evaluations, cases per candidate, verification cases clean / per fault class
-    "quick": (120, 100, 400, 100),
-    "full": (600, 400, 2000, 2000),  # 200 cases a candidate overfit (docs/tuning.md)
+BUDGETS = {  # evaluations, cases per candidate
+    "quick": (120, 100),
+    "full": (600, 400),  # 200 cases a candidate overfit (docs/tuning.md)
 }
 SEED_DEFAULT = 2026
-VERIFY_SEED_OFFSET = 1_000_003
 RUNS = Path("runs") / "tune"
 
 
@@ -78,24 +90,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, metavar="S",
                         help=f"seed of the search's cases and of the optimiser "
                              f"(default {SEED_DEFAULT})")
-    parser.add_argument("--gains", metavar="FILE", help="base gain set (default: paper)")
-    parser.add_argument("--start", metavar="FILE",
-                        help="start the search from this gain set (default: the base set); the "
-                             "verification still compares with the base set")
+    parser.add_argument("--gains", metavar="NAME|FILE",
+                        help=f"base gain set: {GAINS_HELP} (default: paper)")
+    parser.add_argument("--start", metavar="NAME|FILE",
+                        help=f"start the search from this gain set, {GAINS_HELP} (default: the "
+                             "base set); the verification still compares with the base set")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="K", help="local worker processes")
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler tcp://HOST:PORT")
     parser.add_argument("--resume", metavar="HISTORY", help="continue a search from its history")
     parser.add_argument("--history", metavar="CSV",
                         help="history file (default runs/tune/NAME-history.csv)")
+    parser.add_argument("--requirements", metavar="FILE",
+                        help="requirements of the export gate (default: the shipped "
+                             "sim/data/requirements.toml)")
     parser.add_argument("--verify-n", type=int, metavar="N", dest="verify_n",
-                        help="verification cases, clean (quick 400, full 2000)")
+                        help="holdout verification cases, clean (default: the requirements')")
     parser.add_argument("--verify-fault-n", type=int, metavar="N", dest="verify_fault_n",
-                        help="verification cases per fault class (quick 100, full 2000; 0: none)")
+                        help="holdout verification cases per fault class (default: the "
+                             "requirements')")
     parser.add_argument("--plot", metavar="PNG",
                         help="convergence plot (default runs/tune/NAME-convergence.png)")
-    parser.add_argument("--out", metavar="results/gains/NAME.toml", required=True,
-                        help="the gain file to export")
+    parser.add_argument("--out", metavar="FILE", required=True,
+                        help="the gain file to export, e.g. ./NAME.toml (required); a set joins "
+                             "the installed sets (the defaults of compare and study, --gains "
+                             "NAME) only when placed in results/gains deliberately")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -115,7 +134,7 @@ def _search_meta(args: argparse.Namespace) -> dict:
         if not 1 <= args.cases <= 100_000:
             raise UsageError(f"--cases must be within [1, 100000], got {args.cases}")
         cases = args.cases
-    base = load_gains(checks.input_file("--gains", args.gains))
+    base = load_gains(gains_argument("--gains", args.gains))
     meta = {"params": args.params or "all", "optimizer": args.optimizer or "cma",
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
@@ -131,14 +150,22 @@ def _search_meta(args: argparse.Namespace) -> dict:
     if args.sigma is not None:
         meta["sigma"] = args.sigma
     if args.start is not None:
-        meta["start_gains"] = tomlio.canonical(load_gains(checks.input_file("--start",
-                                                                            args.start)))
+        meta["start_gains"] = tomlio.canonical(load_gains(gains_argument("--start",
+                                                                         args.start)))
+    requirements = load_requirements(checks.input_file("--requirements", args.requirements)
+                                     if args.requirements else None)
+    meta["requirements"] = {"source": requirements.source, "table": requirements.table}
+    sizes = class_sizes(requirements, tuple(requirements.classes), args.verify_n,
+                        args.verify_fault_n)  # exit 2 before any flight
+    meta["verify_n"] = sizes[CLEAN]
+    meta["verify_fault_n"] = args.verify_fault_n
     return meta
 
 
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
-                         "start", "fault_share", "fault_mix", "margin", "sigma", "history")
+                         "start", "fault_share", "fault_mix", "margin", "sigma", "history",
+                         "requirements", "verify_n", "verify_fault_n")
              if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
@@ -192,11 +219,12 @@ def run(args: argparse.Namespace) -> int:
     space = search_space(start, meta["params"])
     settings = SearchSettings(meta["optimizer"], int(meta["evaluations"]), int(meta["seed"]),
                               sigma0=sigma)
-    quick = BUDGETS.get(meta["budget"], BUDGETS["quick"])
-    n_verify = quick[2] if args.verify_n is None else args.verify_n
-    n_fault = quick[3] if args.verify_fault_n is None else args.verify_fault_n
-    if not 1 <= n_verify <= 1_000_000 or not 0 <= n_fault <= 1_000_000:
-        raise UsageError("--verify-n must be >= 1 and --verify-fault-n >= 0")
+    req_meta = meta.get("requirements")
+    if not isinstance(req_meta, dict) or not isinstance(req_meta.get("table"), dict):
+        raise ConfigError("history.requirements", "missing (a history of an older marsbrake)")
+    requirements = requirements_from_table(req_meta["table"], str(req_meta.get("source")))
+    n_verify, n_fault = meta.get("verify_n"), meta.get("verify_fault_n")
+    class_sizes(requirements, tuple(requirements.classes), n_verify, n_fault)
     history_path, plot_path, best_path = _paths(args, out.stem)
     empty = Evaluation(0.0, 0.0, 0.0, 0.0, 0, 0, {k: 0.0 for k in EXCESSES},
                        {k: 0.0 for k in space.names})
@@ -229,40 +257,34 @@ def run(args: argparse.Namespace) -> int:
         from marsbrake.tuning.plotting import plot_convergence
 
         plot_convergence(history.rows, plot_path)
-        faults = tuple(parse_faults("all")) if n_fault else ()
-        vseed = (settings.seed + VERIFY_SEED_OFFSET) % 2**63
+        vslice = gains_holdout_slice(best)  # the best set's holdout: nobody chooses it
         with campaign_backend(args.workers, args.scheduler) as backend:  # one pool for both
-            kw = dict(faults=faults, n_faults=n_fault or None, backend=backend,
-                      progress=not args.no_progress)
-            tuned_v = verify(best, n_verify, vseed, **kw)
-            base_v = verify(base, n_verify, vseed, **kw)
+            kw = dict(requirements=requirements, n=n_verify, n_faults=n_fault, seed=vslice,
+                      stream=HOLDOUT, backend=backend, progress=not args.no_progress)
+            tuned_v = verify(best, **kw)
+            base_v = verify(base, **kw)  # the same cases
     except KeyboardInterrupt:
         raise Interrupted(f"search stopped; nothing exported; continue with marsbrake tune "
                           f"--resume {history_path} --out {out}") from None
-    problems = []
-    clean = tuned_v.classes[0].result.statistics
-    if clean.n_success < clean.n_cases:
-        problems.append(f"clean: {clean.n_cases - clean.n_success} of {clean.n_cases} cases "
-                        "failed (" + ", ".join(f"{k} {v}" for k, v in
-                                               tuned_v.classes[0].failing_limits.items()) + ")")
-    for t, b in zip(tuned_v.classes[1:], base_v.classes[1:]):
-        if t.result.statistics.n_success < b.result.statistics.n_success:
-            problems.append(f"{t.name}: {t.result.statistics.n_success} cases within the "
-                            f"limits, the base set {b.result.statistics.n_success}")
+    problems = tuned_v.problems()
+    for t, b in zip(tuned_v.classes, base_v.classes):
+        if t.verdict.n_passed < b.verdict.n_passed:
+            problems.append(f"{t.name}: {t.verdict.n_passed} cases within the limits, the "
+                            f"base set {b.verdict.n_passed} on the same cases")
     for label, v in (("tuned", tuned_v), ("base", base_v)):
         for c in v.classes:
-            s = c.summary()
-            print(f"verify {label} {c.name}: {s['n_success']}/{s['n_cases']}, 90 % lower bound "
-                  f"{s['lower_bound_90']:.4f}, fuel mean {s['fuel_mean_kg']:.2f} kg")
+            print(f"verify {label} {c.verdict.line()}; fuel mean "
+                  f"{c.summary()['fuel_mean_kg']:.2f} kg")
     if problems:
         for p in problems:
             print(f"fails: {p}")
         print(f"not exported: the best candidate is in {best_path}")
         return 1
-    search = {**{k: v for k, v in meta.items() if k not in ("base_gains", "start_gains")},
+    search = {**{k: v for k, v in meta.items()
+                 if k not in ("base_gains", "start_gains", "requirements")},
               "base_gains": base.name, "start_gains": start.name,
               "candidates": result.n_evaluations, "objective_best_kg": result.best.objective,
-              "objective_start_kg": start_row["objective"], "verify_seed": vseed,
+              "objective_start_kg": start_row["objective"], "verify_holdout_slice": vslice,
               "search_campaign_hash": config.hash, "bounds": space.bounds_table(),
               "versions": {**versions(), "cma": metadata.version("cma")},
               "history": str(history_path)}

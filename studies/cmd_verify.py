@@ -1,9 +1,13 @@
-"""Re-fly a gain set on fresh campaigns (clean and fault classes) and check every limit.
+"""Verify a gain set against the requirements file, on holdout cases nobody chose.
 
-Exit 0 when every case of every campaign lands within every limit and the Clopper-Pearson
-90 % lower bound of each meets ``--confidence``; 1 with the failing limits named. The gain file
-is loaded and checked (unknown or missing key, non-finite value, value outside its declared
-range: exit 2 naming the key), and every output path checked, before the first case flies.
+By default every class of the requirements file (``sim/data/requirements.toml``; another with
+``--requirements``) flies its own campaign of the size the file gives, from the holdout slice
+that the gain set's content and the code digest give (``docs/design.md``, "Evidence"). Each
+class prints its cases, failures, Clopper-Pearson lower bound, requirement and verdict; exit 0
+when every class holds ("verified"), 1 when one fails. The gain file, the requirements file and
+every option (a campaign too small to ever show its requirement: exit 2 with the least size that
+could) are checked, and every output path, before the first case flies. ``--seed S`` flies search
+seed ``S`` instead: a check, never evidence (it says so).
 """
 
 from __future__ import annotations
@@ -12,29 +16,35 @@ import argparse
 import json
 
 from marsbrake.gnc.gains import load_gains
-from marsbrake.sim.campaign.config import N_MAX
+from marsbrake.sim.campaign.faults import parse_faults
+from marsbrake.sim.campaign.requirements import CLEAN, load_requirements
+from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies import checks
+from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_montecarlo import _SCHEDULER, WORKERS_MAX
 from marsbrake.studies.errors import UsageError
 from marsbrake.tomlio import atomic_write_text
-from marsbrake.tuning.export import CONFIDENCE_DEFAULT, fault_classes, verify
+from marsbrake.tuning.export import recorded_code_digest
+from marsbrake.tuning.verification import class_sizes, verify
 
-N_DEFAULT, SEED_DEFAULT = 2000, 7
+CASES_MAX = 1_000_000
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``marsbrake verify``."""
-    parser.add_argument("file", metavar="FILE", help="gain set TOML to verify")
+    parser.add_argument("file", metavar="FILE", help=f"gain set to verify: {GAINS_HELP}")
+    parser.add_argument("--requirements", metavar="FILE",
+                        help="requirements file (default: the shipped sim/data/requirements.toml)")
     parser.add_argument("--n", type=int, metavar="N",
-                        help=f"cases per campaign (default {N_DEFAULT})")
-    parser.add_argument("--seed", type=int, metavar="S",
-                        help=f"campaign seed (default {SEED_DEFAULT})")
+                        help="cases of the clean class (default: the requirements file's)")
+    parser.add_argument("--fault-n", type=int, metavar="N", dest="fault_n",
+                        help="cases of each fault class (default: the requirements file's)")
     parser.add_argument("--faults", metavar="LIST",
-                        help="fault classes flown each alone after the clean campaign: names, "
-                             "'all' or 'none' (default none)")
-    parser.add_argument("--confidence", type=float, metavar="C",
-                        help=f"required 90 %% lower bound of the success rate (default "
-                             f"{CONFIDENCE_DEFAULT}: 852/852 clean cases)")
+                        help="fault classes flown each alone after the clean class: names, 'all' "
+                             "or 'none' (default all)")
+    parser.add_argument("--seed", type=int, metavar="S",
+                        help="fly search seed S instead of the holdout (a check, not evidence; "
+                             "default: the holdout slice of the set and the code)")
     parser.add_argument("--json", metavar="OUT", help="write the verification as JSON")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="K", help="local worker processes")
@@ -44,8 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_campaign_options(args: argparse.Namespace) -> None:
     """Check --n, --seed, --workers, --scheduler (shared with ``marsbrake tune``)."""
-    if args.n is not None and not 1 <= args.n <= N_MAX:
-        raise UsageError(f"--n must be within [1, {N_MAX}], got {args.n}")
+    for option in ("n", "fault_n"):
+        value = getattr(args, option, None)
+        if value is not None and not 1 <= value <= CASES_MAX:
+            raise UsageError(f"--{option.replace('_', '-')} must be within [1, {CASES_MAX}], "
+                             f"got {value}")
     if args.seed is not None and not 0 <= args.seed < 2**63:
         raise UsageError(f"--seed must be within [0, 2**63 - 1], got {args.seed}")
     if args.workers is not None and not 1 <= args.workers <= WORKERS_MAX:
@@ -55,27 +68,45 @@ def check_campaign_options(args: argparse.Namespace) -> None:
                          "tcp://HOST:PORT")
 
 
+def evidence_line(path: str) -> str:
+    """Whether the file's recorded evidence was made by the code that runs now."""
+    recorded = recorded_code_digest(path)
+    if recorded is None:
+        return "recorded evidence: the file records no code digest"
+    if recorded == code_digest():
+        return f"recorded evidence: made by this code ({recorded})"
+    return (f"recorded evidence: made by other code ({recorded}; this code {code_digest()}): "
+            "its header's figures are not this code's")
+
+
 def run(args: argparse.Namespace) -> int:
-    """Verify the gain set; print the verdict of each campaign; write the JSON."""
+    """Verify the gain set; print the verdict of each class; write the JSON."""
     check_campaign_options(args)
-    confidence = CONFIDENCE_DEFAULT if args.confidence is None else args.confidence
-    if not 0.0 < confidence < 1.0:
-        raise UsageError(f"--confidence must be within (0, 1), got {confidence}")
     checks.output_file("--json", args.json)
-    gains = load_gains(checks.input_file("FILE", args.file))
-    faults = fault_classes(args.faults) if args.faults is not None else ()
-    n = N_DEFAULT if args.n is None else args.n
-    seed = SEED_DEFAULT if args.seed is None else args.seed
-    ver = verify(gains, n, seed, faults, confidence=confidence, workers=args.workers,
-                 scheduler=args.scheduler, progress=not args.no_progress)
+    path = gains_argument("FILE", args.file)
+    gains = load_gains(path)
+    requirements = load_requirements(
+        checks.input_file("--requirements", args.requirements) if args.requirements else None)
+    faults = tuple(requirements.classes)[1:] if args.faults is None else parse_faults(args.faults)
+    classes = (CLEAN, *faults)
+    class_sizes(requirements, classes, args.n, args.fault_n)  # exit 2 before any flight
+    print(evidence_line(str(path)))
+    ver = verify(gains, requirements, classes, n=args.n, n_faults=args.fault_n, seed=args.seed,
+                 workers=args.workers, scheduler=args.scheduler,
+                 progress=not args.no_progress)
+    print(f"{gains.name}: {ver.where()}, code {ver.code_digest}, requirements "
+          f"{requirements.source}")
     for c in ver.classes:
         s = c.summary()
-        print(f"{c.name}: {s['n_success']}/{s['n_cases']} within every limit, 90 % lower "
-              f"bound {s['lower_bound_90']:.4f}, fuel mean {s['fuel_mean_kg']:.2f} kg, p99 "
-              f"{s['fuel_p99_kg']:.2f} kg -> {'holds' if c.holds else 'FAILS'}")
+        print(f"{c.verdict.line()}; fuel mean {s['fuel_mean_kg']:.2f} kg, least separation "
+              f"height {s['separation_height_min_m']:.0f} m")
     if args.json:
         atomic_write_text(args.json, json.dumps(ver.to_json(), indent=2) + "\n")
     for p in ver.problems():
         print(f"fails: {p}")
-    print(f"{gains.name}: " + ("verified" if ver.holds else "NOT verified"))
+    if not ver.is_holdout:
+        print(f"{gains.name}: " + ("holds" if ver.holds else "does NOT hold")
+              + f" on {ver.where()}: a check, not a verification (the holdout is the default)")
+    else:
+        print(f"{gains.name}: " + ("verified" if ver.holds else "NOT verified"))
     return 0 if ver.holds else 1

@@ -19,6 +19,7 @@ TAIL_QUANTITIES = {
     "max_tilt_deg": ("max tilt [deg]", True),
     "fuel_kg": ("fuel [kg]", True),
     "withdrawal_m": ("withdrawal (judged) [m]", False),
+    "separation_height_m": ("separation height [m]", False),
 }
 TAIL_PERCENT = 99.73
 
@@ -50,6 +51,8 @@ def campaign_row(outcomes: Sequence[CaseOutcome]) -> dict[str, Any]:
     }
     for name, (_, worse) in TAIL_QUANTITIES.items():
         row[f"tail_{name}"] = tail(outcomes, name, worse)
+    heights = [o.separation_height_m for o in outcomes if math.isfinite(o.separation_height_m)]
+    row["separation_height_min_m"] = min(heights) if heights else math.nan
     row["failures"] = failures_by_cause(outcomes)
     return row
 
@@ -61,11 +64,12 @@ def failures_text(failures: dict[str, int]) -> str:
 
 STAT_HEADERS = ["landed", "90 % lower bound", "fuel mean [kg]", "fuel p99 [kg]",
                 *[f"{'p0.27' if not w else 'p99.73'} {label}"
-                  for label, w in TAIL_QUANTITIES.values()], "failures by cause"]
+                  for label, w in TAIL_QUANTITIES.values()], "least separation height [m]",
+                "failures by cause"]
 
 
 def stat_cells(row: dict[str, Any]) -> list[Any]:
     """Return the table cells of :func:`campaign_row` in the order of :data:`STAT_HEADERS`."""
     return [f"{row['n_success']}/{row['n_cases']}", row["lower_bound_90"], row["fuel_mean_kg"],
             row["fuel_p99_kg"], *[row[f"tail_{n}"] for n in TAIL_QUANTITIES],
-            failures_text(row["failures"])]
+            row["separation_height_min_m"], failures_text(row["failures"])]

@@ -1,9 +1,11 @@
 """Study ``faults``: each fault class alone, for every gain set in ``results/gains/``.
 
 Each class of :data:`sim.campaign.faults.FAULT_NAMES` is flown alone on the dispersed cases
-(``marsbrake montecarlo --faults NAME``), beside the clean campaign of the same cases. Full:
-2,000 cases a class, seed 2026; quick: 20. Writes ``tables/faults.md|.csv`` (successes per
-class, lower bound, tails, failures by cause), ``figures/faults.png`` and ``data/faults.json``.
+(``marsbrake montecarlo --faults NAME``), beside the clean campaign of the same cases, on the
+holdout slice of the set and the code (the cases ``marsbrake verify`` flies: evidence no design
+choice looked at). Full: 2,000 cases a class; quick: 20. Writes ``tables/faults.md|.csv``
+(successes per class, lower bound, tails, failures by cause), ``figures/faults.png`` and
+``data/faults.json``.
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ from pathlib import Path
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES, FAULTS
 from marsbrake.sim.campaign.run import campaign_backend, run_campaign
+from marsbrake.sim.campaign.seeds import HOLDOUT
+from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies.study_campaigns import STAT_HEADERS, campaign_row, stat_cells
 from marsbrake.studies.study_kit import StudyOutputs, gain_sets
+from marsbrake.tuning.verification import gains_holdout_slice
 
 NAME = "faults"
-N_FULL, N_QUICK, SEED = 2000, 20, 2026
+N_FULL, N_QUICK = 2000, 20
 CLEAN = "none"
 
 
@@ -27,15 +32,17 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
 
     out = StudyOutputs(out_dir, NAME)
     n = N_QUICK if quick else N_FULL
-    rows, rates, data = [], {}, {"n": n, "seed": SEED, "sets": {}}
+    rows, rates = [], {}
+    data = {"n": n, "stream": HOLDOUT, "code_digest": code_digest(), "slices": {}, "sets": {}}
     with campaign_backend(workers) as backend:  # one pool for every cell
         for stem, gains in gain_sets():
             rates[stem], data["sets"][stem] = {}, {}
+            vslice = data["slices"][stem] = gains_holdout_slice(gains)
             for fault in (CLEAN, *FAULT_NAMES):
                 cell = f"{stem}/{fault}"
                 out.progress(f"{cell}: {n} cases")
                 with out.cell(cell):
-                    config = CampaignConfig(n=n, seed=SEED, gains=gains,
+                    config = CampaignConfig(n=n, seed=vslice, stream=HOLDOUT, gains=gains,
                                             faults=() if fault == CLEAN else (fault,))
                     row = campaign_row(run_campaign(config, progress=False,
                                                     backend=backend).outcomes)
@@ -47,11 +54,14 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
                                  *[""] * (len(STAT_HEADERS) - 1)])
     data["failed_cells"] = out.failures
     out.table(NAME, ["gain set", "fault class", *STAT_HEADERS], rows,
-              title=f"Each fault class alone, {n} dispersed cases a class, seed {SEED}",
-              notes=[f"`marsbrake study faults{' --quick' if quick else ''}`; every class "
-                     "flies the same dispersed cases (`none`: no fault). Classes:",
+              title=f"Each fault class alone, {n} dispersed holdout cases a class",
+              notes=[f"`marsbrake study faults{' --quick' if quick else ''}`; every class of a "
+                     "set flies the same dispersed cases (`none`: no fault), the holdout slice "
+                     "of the set and the code ("
+                     + ", ".join(f"{k} {v}" for k, v in data["slices"].items())
+                     + f"; code {code_digest()}). Classes:",
                      *[f"- `{k}`: {v}" for k, v in FAULTS.items()]])
-    out.figure(NAME, faults_figure(rates, n, f"each fault class alone: {n} cases a class, "
-                                             f"seed {SEED}"))
+    out.figure(NAME, faults_figure(rates, n, f"each fault class alone: {n} holdout cases a "
+                                             "class"))
     out.data(NAME, data)
     return out.finish()

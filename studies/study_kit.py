@@ -8,11 +8,18 @@ reason (:meth:`StudyOutputs.cell`) and the study goes on; then every file is wri
 ``.partial`` infix (``tables/montecarlo.partial.md``), so that a good result from an earlier run
 is never replaced by a partial one, and the exit code is non-zero. A complete run removes the
 ``.partial`` files it supersedes.
+
+Every data JSON records whether the run was the small form: a top-level ``"quick": true|false``
+(:data:`QUICK_KEY`; a file without it counts as full-size), so that ``marsbrake study --quick``
+refuses to replace a full-size result (``studies/cmd_study.py``). The flag comes from the
+``quick`` argument of :class:`StudyOutputs`, else from :func:`study_form`, which ``study`` holds
+around each study's ``run``; :func:`stamp_quick` adds it to a data file written otherwise.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import csv
 import io
 import json
@@ -32,6 +39,45 @@ from marsbrake.tomlio import atomic_write_text
 EXIT_DONE, EXIT_CHECK = 0, 1
 PARTIAL = ".partial"
 SUBDIRS = ("tables", "figures", "data")
+QUICK_KEY = "quick"
+"""Top-level key of every data JSON: True for a ``--quick`` run, False for the full size."""
+_quick_form: contextvars.ContextVar[bool | None] = contextvars.ContextVar("study_quick",
+                                                                           default=None)
+
+
+@contextlib.contextmanager
+def study_form(quick: bool) -> Iterator[None]:
+    """Mark the studies run inside as quick or full-size (their data JSONs record it)."""
+    token = _quick_form.set(bool(quick))
+    try:
+        yield
+    finally:
+        _quick_form.reset(token)
+
+
+def is_quick_data(path: Path) -> bool:
+    """Return True when the data JSON at ``path`` says a ``--quick`` run wrote it.
+
+    A file without the key, not a JSON object or unreadable counts as full-size (False).
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get(QUICK_KEY) is True
+
+
+def stamp_quick(path: Path, quick: bool) -> bool:
+    """Add the top-level ``"quick"`` key to the data JSON at ``path`` if it lacks it.
+
+    For a study that writes its data JSON through another writer (``study fuel``: the
+    ``compare --json`` document, indented by 2). Returns True when the file was rewritten.
+    """
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or QUICK_KEY in data:
+        return False
+    atomic_write_text(path, json.dumps({QUICK_KEY: bool(quick), **data}, indent=2) + "\n")
+    return True
 
 
 class NoSolution(RuntimeError):
@@ -103,10 +149,14 @@ class StudyOutputs:
         Root of the output layout: ``tables/``, ``figures/``, ``data/`` under it.
     name
         The study's name: the stem of its files and the prefix of its progress lines.
+    quick
+        Whether this is the ``--quick`` form (recorded in every data JSON); None takes the
+        enclosing :func:`study_form`, and outside one records nothing.
     """
 
-    def __init__(self, out_dir: Path, name: str):
+    def __init__(self, out_dir: Path, name: str, quick: bool | None = None):
         self.out_dir, self.name = Path(out_dir), name
+        self.quick = _quick_form.get() if quick is None else bool(quick)
         self._texts: dict[Path, str] = {}
         self._figures: dict[Path, Callable[[Path], None]] = {}
         self.failures: dict[str, str] = {}
@@ -131,7 +181,9 @@ class StudyOutputs:
         self._texts[self._path("tables", stem + ".csv")] = csv_text(headers, rows)
 
     def data(self, stem: str, obj: Any) -> None:
-        """Add ``data/STEM.json`` (NaN as null)."""
+        """Add ``data/STEM.json`` (NaN as null), an object first saying whether it is quick."""
+        if isinstance(obj, dict) and self.quick is not None:
+            obj = {QUICK_KEY: self.quick, **obj}
         text = json.dumps(json_safe(obj), indent=1) + "\n"
         self._texts[self._path("data", stem + ".json")] = text
 
@@ -206,7 +258,6 @@ class StudyOutputs:
 
 def gain_sets() -> list[tuple[str, Any]]:
     """Return ``(file stem, GainSet)`` of every committed set in ``results/gains/``, paper first."""
-    from marsbrake.gnc.gains import PAPER_GAINS, gains_dir, load_gains
+    from marsbrake.gnc.gains import installed_gains, load_gains
 
-    paths = sorted(gains_dir().glob("*.toml"), key=lambda p: (p.name != PAPER_GAINS, p.name))
-    return [(p.stem, load_gains(p)) for p in paths]
+    return [(name, load_gains(path)) for name, path in installed_gains().items()]

@@ -14,7 +14,8 @@ The inputs are the campaign's own draws, re-drawn from each case's generator
 (:func:`sim.campaign.seeds.case_generators`, :meth:`Dispersions.sample`): scalars as drawn,
 per-axis vectors per component, vectors with a random direction by their magnitude. Outputs:
 fuel, vertical and horizontal speed and tilt at contact, largest tilt, and failure (0/1).
-Full: 2,000 cases, seed 2026 (the ``montecarlo`` study's cases); quick: 200.
+Full: 2,000 cases, search seed 2026 (a design study: its cases are the search stream's, not the
+holdout's); quick: 200.
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ import numpy as np
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.run import run_campaign
-from marsbrake.sim.campaign.seeds import case_generators
 from marsbrake.studies.study_kit import StudyOutputs
 
 NAME = "sensitivity"
@@ -48,7 +48,7 @@ def input_samples(config: CampaignConfig) -> dict[str, np.ndarray]:
     cols: dict[str, list[float]] = {}
     by_name = {d.name: d for d in config.dispersions.entries}
     for cid in range(config.n):
-        d = config.dispersions.sample(case_generators(config.seed, cid).dispersions)
+        d = config.dispersions.sample(config.generators(cid).dispersions)
         for name, value in d.items():
             entry = by_name[name]
             if entry.distribution == "constant":
@@ -140,7 +140,8 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
         rows.append(["", f"failed: {out.failures.get('campaign', '')}", *[""] * len(OUTPUTS),
                      ""])
     out.table(NAME, ["rank", "dispersion", *OUTPUTS.values(), "sum over outputs"], rows,
-              title=f"Which dispersion matters: paper gains, {n} dispersed cases, seed {SEED}",
+              title=f"Which dispersion matters: paper gains, {n} dispersed cases, search seed "
+                    f"{SEED}",
               notes=[f"Method: {METHOD}; n/a where the output has no variance (failure: "
                      f"{n_fail} of {n} cases failed).",
                      f"`marsbrake study sensitivity{' --quick' if quick else ''}`; ranked by "

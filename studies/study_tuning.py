@@ -2,12 +2,14 @@
 
 The search of ``marsbrake tune`` (:mod:`marsbrake.tuning.optimizers`: CMA-ES then a compass
 polish, every candidate on the same cases), from the paper set, seeded. Full: the ``tune
---budget quick`` search (120 candidates x 100 cases over every tunable gain, verified on 400
-clean cases and 100 a fault class); quick: 8 candidates x 4 cases over the horizontal gains
-(CMA-ES population 4), verified on 10 clean cases (seconds). Writes ``data/tuning-history.csv``
-(the search's history, resumable by ``marsbrake tune --resume``), ``data/tuning-gains.toml``
-(the best set with its evidence: never into ``results/gains/``), ``figures/tuning-
-convergence.png``, ``tables/tuning.md|.csv`` and ``data/tuning.json``.
+--budget quick`` search (120 candidates x 100 cases over every tunable gain), verified on 400
+holdout cases clean and 100 a fault class against the requirements relaxed to what those
+cases can show (a demonstration of the search, not the export gate); quick: 8 candidates x 4
+cases over the horizontal gains (CMA-ES population 4), verified on 10 clean cases (seconds).
+Writes ``data/tuning-history.csv`` (the search's history, resumable by ``marsbrake tune
+--resume``), ``data/tuning-gains.toml`` (the best set with its evidence: never into
+``results/gains/``), ``figures/tuning-convergence.png``, ``tables/tuning.md|.csv`` and
+``data/tuning.json``.
 """
 
 from __future__ import annotations
@@ -19,18 +21,21 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
 from marsbrake.sim.campaign.faults import FAULT_NAMES
+from marsbrake.sim.campaign.requirements import CLEAN, load_requirements
 from marsbrake.sim.campaign.run import campaign_backend
-from marsbrake.studies.cmd_tune import BUDGETS, SEED_DEFAULT, VERIFY_SEED_OFFSET
+from marsbrake.sim.campaign.seeds import HOLDOUT
+from marsbrake.studies.cmd_tune import BUDGETS, SEED_DEFAULT
 from marsbrake.studies.study_kit import StudyOutputs, fmt
-from marsbrake.tuning.export import export_header, snap, verify
+from marsbrake.tuning.export import export_header, snap
 from marsbrake.tuning.objective import EXCESSES, CampaignObjective, Evaluation
 from marsbrake.tuning.optimizers import History, SearchSettings, run_search
 from marsbrake.tuning.search_space import search_space
+from marsbrake.tuning.verification import gains_holdout_slice, verify
 
 NAME = "tuning"
 # params, candidates, cases per candidate, verification clean / per fault class, CMA population
 QUICK = ("horizontal", 8, 4, 10, 0, 4)
-FULL = ("all", *BUDGETS["quick"], None)
+FULL = ("all", *BUDGETS["quick"], 400, 100, None)
 
 
 def run(out_dir: Path, quick: bool, workers: int) -> int:
@@ -60,17 +65,19 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
         hist_rows = list(history.rows)
         out.figure(f"{NAME}-convergence", lambda p: plot_convergence(hist_rows, p))
         best = snap(space.from_unit(result.best_u, name="tuning-study"))
-        vseed = (SEED_DEFAULT + VERIFY_SEED_OFFSET) % 2**63
-        out.progress(f"verifying the best and the base set: {n_verify} clean cases"
-                     + (f", {n_fault} a fault class" if n_fault else ""))
+        vslice = gains_holdout_slice(best)
+        requirements = load_requirements().relaxed_to(n_verify, max(n_fault, 1))
+        out.progress(f"verifying the best and the base set on holdout slice {vslice}: "
+                     f"{n_verify} clean cases" + (f", {n_fault} a fault class" if n_fault else ""))
         with campaign_backend(workers) as backend:  # one pool for both sets
-            kw = dict(faults=FAULT_NAMES if n_fault else (), n_faults=n_fault or None,
-                      backend=backend, progress=False)
-            tuned_v = verify(best, n_verify, vseed, **kw)
-            base_v = verify(base, n_verify, vseed, **kw)
+            kw = dict(requirements=requirements,
+                      classes=(CLEAN, *FAULT_NAMES) if n_fault else (CLEAN,), seed=vslice,
+                      stream=HOLDOUT, backend=backend, progress=False)
+            tuned_v = verify(best, **kw)
+            base_v = verify(base, **kw)
         search = {**data["search"], "base_gains": base.name, "candidates": result.n_evaluations,
                   "objective_best_kg": result.best.objective,
-                  "objective_base_kg": hist_rows[0]["objective"], "verify_seed": vseed,
+                  "objective_base_kg": hist_rows[0]["objective"], "verify_holdout_slice": vslice,
                   "search_campaign_hash": config.hash, "bounds": space.bounds_table(),
                   "history": f"data/{NAME}-history.csv"}
         out.text("data", f"{NAME}-gains.toml",

@@ -10,12 +10,13 @@
 * :mod:`tuning.resimulate` - open-loop replay through the numeric models;
 * :mod:`tuning.search_space`, :mod:`tuning.objective`, :mod:`tuning.optimizers`,
   :mod:`tuning.export` - the gain search (bounds from the GainSet fields, a campaign objective on
-  common random numbers, CMA-ES / differential evolution / polish, verification and export);
+  common random numbers, CMA-ES / differential evolution / polish, export);
+* :mod:`tuning.verification` - verification against the requirements file, on the holdout;
 * :mod:`tuning.plotting` - figures.
 """
 
 from .convex import ConvexLanding, ConvexSolution, solve_convex
-from .export import Verification, export, verify
+from .export import export
 from .ipopt_3dof import Ipopt3Dof, ReferenceSolution, analytic_guess, convex_guess, solve_3dof
 from .ipopt_6dof import Ipopt6Dof, solve_6dof
 from .objective import CampaignObjective, Evaluation
@@ -32,6 +33,7 @@ from .reference import NoSolution, optimal
 from .resimulate import ResimulationReport, resimulate
 from .search_space import SearchSpace, search_space
 from .tfsearch import ConvexBracket, search_tf
+from .verification import Verification, verify
 
 __all__ = [
     "CampaignObjective", "Evaluation", "SearchResult", "SearchSettings", "SearchSpace",

@@ -42,7 +42,6 @@ from ..report import NonFiniteStateError
 from ..scenario import Scenario
 from .config import CampaignConfig
 from .faults import FaultDraw, draw_faults
-from .seeds import case_generators
 
 PARACHUTE_LEAD_S = 5.0
 """[s] of parachute descent before the forecast engine-start height."""
@@ -130,7 +129,7 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
     """
     gains, vehicle, sensors = config.gains, config.vehicle, config.sensors
     plant = plant_of(vehicle)
-    gens = case_generators(config.seed, case_id)
+    gens = config.generators(case_id)
     d = config.dispersions.sample(gens.dispersions)
     faults = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
     scenario = case_scenario(case_id, d, gains, config.limits.withdrawal_min_m)
@@ -175,7 +174,7 @@ def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:
         flight_cause=flight_cause, faults=faults.as_record(),
         withdrawal_judged=r.withdrawal_judged, resting_tilt_deg=r.resting_tilt_deg,
         engine_stop_s=r.engine_stop_s, nav_velocity_error_m_s=v_err, nav_height_error_m=h_err,
-        nav_attitude_error_deg=att_err)
+        nav_attitude_error_deg=att_err, separation_height_m=r.separation_height_m)
     if provisional.success or flight_cause:
         return provisional
     if h_err > NAV_ERROR_LIMITS[0] or v_err > NAV_ERROR_LIMITS[1]:

@@ -4,10 +4,12 @@
 sensor models, the navigation settings and the dispersions -- never their paths. Its identity,
 :func:`config_hash`, is the
 SHA-256 of their canonical text (:func:`marsbrake.tomlio.canonical`: TOML, field names, SI,
-exact floats) together with n, seed, faults, case model and limits. The same content read from
-two paths is the same campaign; a file rewritten in place is another one (docs/design.md, "One
-gain set, identity by content"). The run directory stores that text (``summary.json``), so a
-resume or a replay flies exactly what the campaign flew, whatever happened to the files since.
+exact floats) together with n, the seed stream and seed, faults, case model, limits and the
+digest of the code that flies the cases (:func:`sim.code_digest.code_digest`). The same content
+read from two paths is the same campaign; a file rewritten in place is another one, and so is
+the same file flown by other code (docs/design.md, "Evidence"). The run directory stores that
+text (``summary.json``), so a resume or a replay flies exactly what the campaign flew, whatever
+happened to the files since, or refuses when the code moved.
 """
 
 from __future__ import annotations
@@ -26,14 +28,15 @@ from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.tomlio import ConfigError
 
+from ..code_digest import code_digest
 from ..outcome import TouchdownLimits
 from .dispersions import Dispersions, dispersions_from_text, load_dispersions
 from .faults import parse_faults
+from .seeds import SEARCH, SEED_MAX, STREAMS, CaseGenerators, case_generators
 
 N_MAX = 1_000_000
 """Largest campaign: its outcomes are held in memory (about 1.5 kB a case); run more cases as
 several campaigns with different seeds."""
-SEED_MAX = 2**63 - 1
 CASE_MODELS = ("closed-loop", "selftest")
 """``closed-loop``: :func:`.case.fly_case` (the paper's loop); ``selftest``:
 :func:`.selftest.selftest_case` (the planar self-test model)."""
@@ -46,7 +49,10 @@ class CampaignConfig:
     Attributes
     ----------
     n, seed
-        Number of cases (1 .. :data:`N_MAX`) and campaign seed (0 .. 2**63 - 1).
+        Number of cases (1 .. :data:`N_MAX`) and campaign seed (0 .. 2**63 - 1): the search
+        seed, or the holdout slice.
+    stream
+        ``"search"`` (design, tuning) or ``"holdout"`` (evidence): :mod:`.seeds`.
     faults
         Fault names (:func:`.faults.parse_faults` order).
     gains, vehicle, sensors, navigation, dispersions
@@ -71,6 +77,7 @@ class CampaignConfig:
     case_model: str = "closed-loop"
     chunk_size: int = 16
     limits: TouchdownLimits = field(default_factory=TouchdownLimits)
+    stream: str = SEARCH
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("n", 1, N_MAX), ("seed", 0, SEED_MAX), ("chunk_size", 1, N_MAX)):
@@ -86,6 +93,9 @@ class CampaignConfig:
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(name, f"must be a {cls.__name__} object, got "
                                   f"{type(getattr(self, name)).__name__}")
+        if self.stream not in STREAMS:
+            raise ConfigError("stream", f"must be one of {', '.join(STREAMS)}, got "
+                              f"{self.stream!r}")
         if self.case_model not in CASE_MODELS:
             raise ConfigError("case_model", f"must be one of {', '.join(CASE_MODELS)}, got "
                               f"{self.case_model!r}")
@@ -102,16 +112,19 @@ class CampaignConfig:
     @cached_property
     def hash(self) -> str:
         """SHA-256 of the identity (see :func:`config_hash`)."""
-        identity = {"n": self.n, "seed": self.seed, "faults": list(self.faults),
-                    "case_model": self.case_model, "limits": dataclasses.asdict(self.limits),
-                    **{f"{k}_toml": v for k, v in self.texts.items()}}
+        identity = {k: v for k, v in self.to_dict().items() if k != "chunk_size"}
+        identity["code_digest"] = code_digest()
         return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+
+    def generators(self, case_id: int) -> CaseGenerators:
+        """Return the generators of case ``case_id`` (its seed stream, seed and id)."""
+        return case_generators(self.seed, case_id, self.stream)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict with the canonical texts (:meth:`from_dict` inverts it exactly)."""
-        return {"n": self.n, "seed": self.seed, "faults": list(self.faults),
-                "case_model": self.case_model, "chunk_size": self.chunk_size,
-                "limits": dataclasses.asdict(self.limits),
+        return {"n": self.n, "seed": self.seed, "stream": self.stream,
+                "faults": list(self.faults), "case_model": self.case_model,
+                "chunk_size": self.chunk_size, "limits": dataclasses.asdict(self.limits),
                 **{f"{k}_toml": v for k, v in self.texts.items()}}
 
     @classmethod
@@ -136,7 +149,7 @@ class CampaignConfig:
                 dispersions=dispersions_from_text(data["dispersions_toml"],
                                                   "config.dispersions_toml"),
                 case_model=data.get("case_model", "closed-loop"),
-                chunk_size=data.get("chunk_size", 16),
+                chunk_size=data.get("chunk_size", 16), stream=data.get("stream", SEARCH),
                 limits=tomlio.from_dict(TouchdownLimits, data.get("limits", {}), "limits.",
                                         si=True))
         except KeyError as exc:
@@ -148,7 +161,7 @@ class CampaignConfig:
 def config_hash(config: CampaignConfig) -> str:
     """Return the SHA-256 of what decides the results (never a path, never the chunk size).
 
-    That is n, seed, faults, case model, limits and the canonical text of the gains, vehicle,
-    sensors, navigation settings and dispersions.
+    That is n, seed stream and seed, faults, case model, limits, the canonical text of the
+    gains, vehicle, sensors, navigation settings and dispersions, and the code digest.
     """
     return config.hash

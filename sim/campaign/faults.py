@@ -58,13 +58,12 @@ def parse_faults(text: str | None) -> tuple[str, ...]:
     if text is None:
         return ()
     names = {t.strip() for t in text.split(",") if t.strip()}
-    if "all" in names:
-        return FAULT_NAMES
-    names.discard("none")
-    for name in sorted(names):
+    for name in sorted(names - {"all", "none"}):  # every item, "all,bogus" included
         if name not in FAULTS:
             raise ConfigError("faults", f"unknown fault {name!r} (known: "
-                              + ", ".join(FAULT_NAMES + ("all",)) + ")")
+                              + ", ".join(FAULT_NAMES + ("all", "none")) + ")")
+    if "all" in names:
+        return FAULT_NAMES
     return tuple(n for n in FAULT_NAMES if n in names)
 
 

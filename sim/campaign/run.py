@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from marsbrake.tomlio import ConfigError
 
+from ..code_digest import code_digest
 from ..outcome import CaseOutcome
 from .config import CampaignConfig
 from .executors import (
@@ -107,6 +108,7 @@ def _recorded(config: CampaignConfig, run_dir: Path | None,
                               "another directory")
         return {}, 0.0, 0
     summary = read_summary(run_dir)
+    check_code(run_dir, summary)
     if summary.get("config_hash") != config.hash:
         raise ConfigError(str(run_dir), "holds another campaign (its config hash differs: other "
                           "gains, vehicle, sensors, dispersions, n, seed or faults); cannot resume")
@@ -187,11 +189,14 @@ def run_campaign(config: CampaignConfig, case_fn: CaseFunction | None = None,
         elif backend is None:  # connect first: nothing is written for a campaign that cannot start
             backend = stack.enter_context(
                 campaign_backend(workers, scheduler, cluster_timeout_s, n_cases=n_todo))
+        if backend is not None:
+            backend.start(case_fn)  # workers that cannot start raise here, before any write
         if run_dir is not None:
             store = RunStore(run_dir, chash)
             store.start({"format": FORMAT, "versions": versions(), "config": config.to_dict(),
-                         "config_hash": chash, "seed": config.seed, "n_cases": config.n,
-                         "n_done": len(done), "complete": False, "wall_time_s": wall_before})
+                         "code_digest": code_digest(), "config_hash": chash,
+                         "seed": config.seed, "n_cases": config.n, "n_done": len(done),
+                         "complete": False, "wall_time_s": wall_before})
         bar = stack.enter_context(tqdm(total=config.n, initial=len(done), unit="case",
                                        file=sys.stderr, dynamic_ncols=True,
                                        disable=not (progress and sys.stderr.isatty())))
@@ -284,6 +289,21 @@ class CaseReplay:
         return case_fn(self.config, self.case_id)
 
 
+def check_code(run_dir: str | os.PathLike, summary: dict[str, Any]) -> None:
+    """Refuse a run directory made by other code than the code that runs now.
+
+    Raises
+    ------
+    ConfigError
+        Naming both code digests (:func:`sim.code_digest.code_digest`).
+    """
+    made_by = summary.get("code_digest", "none recorded")
+    if made_by != code_digest():
+        raise ConfigError(str(run_dir), f"was made by other code (code digest {made_by}, this "
+                          f"code {code_digest()}): its cases would fly another loop; start a "
+                          "new run directory")
+
+
 def load_config(run_dir: str | os.PathLike) -> CampaignConfig:
     """Return the config stored in a run directory (its canonical texts, validated again)."""
     return CampaignConfig.from_dict(read_summary(run_dir)["config"])
@@ -297,7 +317,12 @@ def load_case(run_dir: str | os.PathLike, case_id: int) -> CaseReplay:
     ConfigError
         When ``run_dir`` is no campaign or ``case_id`` is outside it.
     """
-    config = load_config(run_dir)
+    summary = read_summary(run_dir)
+    check_code(run_dir, summary)
+    config = CampaignConfig.from_dict(summary["config"])
+    if summary.get("config_hash") != config.hash:
+        raise ConfigError(str(run_dir), "its stored configuration no longer hashes to its "
+                          "config hash (an edited summary.json): cannot replay")
     if not 0 <= case_id < config.n:
         raise ConfigError("case_id", f"must be within [0, {config.n - 1}], got {case_id}")
     recorded = read_cases(run_dir, config.hash, config.n).outcomes.get(case_id)
@@ -305,6 +330,6 @@ def load_case(run_dir: str | os.PathLike, case_id: int) -> CaseReplay:
 
 
 __all__ = [
-    "Backend", "CampaignResult", "CaseReplay", "campaign_backend", "capped_workers",
+    "Backend", "CampaignResult", "CaseReplay", "campaign_backend", "capped_workers", "check_code",
     "find_complete_run", "load_case", "load_config", "new_run_dir", "run_campaign", "stored_result",
 ]

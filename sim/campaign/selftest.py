@@ -19,7 +19,6 @@ import math
 from ..outcome import CaseOutcome, make_outcome
 from .config import CampaignConfig
 from .faults import FaultDraw, draw_faults
-from .seeds import case_generators
 
 DT_S = 0.02
 T_MAX_S = 120.0
@@ -39,7 +38,7 @@ def _active(windows: tuple, x: float) -> bool:
 def selftest_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
     """Fly one case of ``config`` with the planar self-test model (see the module docstring)."""
     vehicle = config.vehicle
-    gens = case_generators(config.seed, case_id)
+    gens = config.generators(case_id)
     d = config.dispersions.sample(gens.dispersions)
     f = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
     noise = gens.noise.standard_normal((int(T_MAX_S / DT_S) + 1, 4))

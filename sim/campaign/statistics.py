@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..outcome import CSV_FIELDS, TOUCHDOWN_QUANTITIES, CaseOutcome
+from ..outcome import MODE_TIMES, TOUCHDOWN_QUANTITIES, CaseOutcome
 
 PERCENTILES = (50.0, 99.0, 99.73)
 # for each touchdown quantity, whether a larger value is worse
@@ -85,20 +85,45 @@ def worst_cases(outcomes: Sequence[CaseOutcome], k: int = 3,
     return rows
 
 
-def outcome_sha256(outcomes: Iterable[CaseOutcome]) -> str:
-    """Digest of the per-case outcomes, sorted by case id, floats rounded to 1e-9.
+DIGEST_RESOLUTION = {
+    "vertical_speed_m_s": 1e-5, "horizontal_speed_m_s": 1e-5, "tilt_deg": 1e-5,
+    "fuel_kg": 1e-5, "withdrawal_m": 1e-5, "max_tilt_deg": 1e-5, "separation_height_m": 1e-5,
+    **{name: 1e-5 for name in MODE_TIMES},
+}
+"""Judged quantities of the outcome digest and the grid each is rounded to (SI, degrees).
 
-    Wall time is excluded: the digest is the same for any number of workers and any back end.
+Coarse enough that the last bits a platform's libm or BLAS kernel gives (about 1e-13 here) do
+not reach the digest, fine enough that any change a loop makes does; quantities a landing
+reports but is not judged on (the navigation's error, the time on the legs) are left out."""
+DIGEST_DISCRETE = ("case_id", "success", "cause", "pass_vertical_speed", "pass_horizontal_speed",
+                   "pass_tilt", "pass_fuel", "pass_withdrawal", "withdrawal_judged", "faults")
+
+
+def outcome_sha256(outcomes: Iterable[CaseOutcome]) -> str:
+    """Digest of what the cases gave: a function of the judged outcomes alone.
+
+    Sorted by case id: the discrete outcome (:data:`DIGEST_DISCRETE`: success, cause, limit
+    flags, faults) and the judged quantities rounded to :data:`DIGEST_RESOLUTION`. Wall time is
+    excluded: the digest is the same for any number of workers, any back end and any machine
+    that flies the same loop (:func:`rows_sha256` is the bit-exact one of this machine).
     """
     rows = []
     for o in sorted(outcomes, key=lambda o: o.case_id):
-        row = []
-        for name in CSV_FIELDS:
+        row: list[object] = [getattr(o, name) for name in DIGEST_DISCRETE]
+        for name, grid in DIGEST_RESOLUTION.items():
             value = getattr(o, name)
-            if isinstance(value, float):
-                value = "nan" if math.isnan(value) else f"{round(value, 9) + 0.0:.9f}"
-            row.append(value)
+            row.append("nan" if math.isnan(value) else round(value / grid))
         rows.append(row)
+    return hashlib.sha256(json.dumps(rows).encode()).hexdigest()
+
+
+def rows_sha256(outcomes: Iterable[CaseOutcome]) -> str:
+    """Bit-exact digest of every field of every case (``cases.csv`` rows, sorted by case id).
+
+    What an exact change of the loop (a faster kernel) must keep on one machine; floats are
+    written with ``repr``, so one ulp anywhere moves it.
+    """
+    rows = [list(o.to_row().values()) for o in sorted(outcomes, key=lambda o: o.case_id)]
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()
 
 
@@ -114,6 +139,7 @@ class CampaignStatistics:
     failures: dict[str, int]
     worst_cases: list[dict]
     outcome_sha256: str
+    rows_sha256: str
 
     def to_dict(self) -> dict:
         """Return a JSON-ready dict (NaN as null)."""
@@ -129,6 +155,7 @@ def summarize(outcomes: Sequence[CaseOutcome], worst_k: int = 3) -> CampaignStat
         success_lower_bound_90=clopper_pearson_lower(k, n, 0.9) if n else math.nan,
         percentiles=percentiles(outcomes), failures=failures_by_cause(outcomes),
         worst_cases=worst_cases(outcomes, worst_k), outcome_sha256=outcome_sha256(outcomes),
+        rows_sha256=rows_sha256(outcomes),
     )
 
 

@@ -5,12 +5,13 @@
   id, atomically. It holds no wall time, so a resumed campaign gives the same bytes as an
   uninterrupted one.
 * ``timing.csv``: ``case_id,wall_time_s`` (not reproducible, kept apart).
-* ``summary.json``: versions, the config and its hash, seed, n, done count, cumulative wall
-  time, and the statistics when complete; rewritten atomically after each chunk.
+* ``summary.json``: versions, the config and its hash, the code digest, seed, n, done count,
+  cumulative wall time, and the statistics when complete; rewritten atomically after each chunk.
 
 Every row of ``cases.csv`` ends with ``row_check``: the first 16 hex digits of
 ``sha256(config_hash + "," + the row's other fields joined by ",")``. It proves that the row
-belongs to this campaign and is whole. On resume, a row whose check value does not match (a row
+belongs to this campaign, flown by this code (the config hash covers the code digest), and is
+whole. On resume, a row whose check value does not match (a row
 of another campaign, a row cut inside a field, an edited row), whose case id is outside
 ``[0, n)`` or repeated is dropped and its case run again; it is never kept. A kill can leave half
 a last line; it is dropped the same way.
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 import scipy
 
+import marsbrake
 from marsbrake.tomlio import ConfigError, atomic_write_text
 
 from ..outcome import CSV_FIELDS, CaseOutcome
@@ -40,7 +42,7 @@ CASES = "cases.csv"
 TIMING = "timing.csv"
 SUMMARY = "summary.json"
 TIMING_FIELDS = ("case_id", "wall_time_s")
-FORMAT = "marsbrake-montecarlo/3"
+FORMAT = "marsbrake-montecarlo/4"
 CHECK = "row_check"
 STORE_FIELDS = CSV_FIELDS + (CHECK,)
 
@@ -58,8 +60,8 @@ def _row(config_hash: str, outcome: CaseOutcome) -> list[str]:
 def versions() -> dict[str, str]:
     """Versions of Python and the packages that decide the numbers."""
     out = {"python": platform.python_version(), "numpy": np.__version__,
-           "scipy": scipy.__version__}
-    for dist in ("marsbrake", "numba", "casadi", "distributed"):
+           "scipy": scipy.__version__, "marsbrake": marsbrake.__version__}
+    for dist in ("numba", "casadi", "distributed"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

@@ -153,4 +153,11 @@ def test_unknown_fault_exits_2_with_one_line(tmp_path, capsys):
                "--out", str(tmp_path / "run"), "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 2 and len(err.strip().splitlines()) == 1
-    assert re.search(r"unknown fault 'brakes-on-fire' \(known: .*touch-chatter, all\)", err)
+    assert re.search(r"unknown fault 'brakes-on-fire' \(known: .*touch-chatter, all, none\)", err)
+
+
+def test_every_fault_item_is_checked_all_included():
+    # issue 28: "--faults all,bogus" was taken as "all"
+    with pytest.raises(ConfigError, match="unknown fault 'bogus'"):
+        parse_faults("all,bogus")
+    assert parse_faults("none,all") == FAULT_NAMES

@@ -13,6 +13,7 @@ from marsbrake.sim.campaign.statistics import (
     failures_by_cause,
     outcome_sha256,
     percentiles,
+    rows_sha256,
     summarize,
     worst_cases,
 )
@@ -95,9 +96,13 @@ def test_digest_ignores_order_and_wall_time_but_not_values():
     assert outcome_sha256(shuffled) == ref
     nudged = list(outs)
     nudged[4] = dataclasses.replace(outs[4], tilt_deg=outs[4].tilt_deg + 1e-12)
-    assert outcome_sha256(nudged) == ref  # below the 1e-9 rounding
-    nudged[4] = dataclasses.replace(outs[4], tilt_deg=outs[4].tilt_deg + 1e-6)
+    assert outcome_sha256(nudged) == ref  # a platform's last bits, below the 1e-5 grid
+    assert rows_sha256(nudged) != rows_sha256(outs)  # the bit-exact digest sees them
+    nudged[4] = dataclasses.replace(outs[4], tilt_deg=outs[4].tilt_deg + 1e-4)
     assert outcome_sha256(nudged) != ref
+    # a report-only quantity (the navigation's error at contact) is not an outcome it judges
+    other = dataclasses.replace(outs[4], nav_velocity_error_m_s=0.123)
+    assert outcome_sha256([*outs[:4], other, *outs[5:]]) == ref
 
 
 def test_judge_limits_and_causes():

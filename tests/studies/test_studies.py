@@ -104,8 +104,16 @@ def test_gains_one_column_per_set(tmp_path, monkeypatch):
             for g in dataclasses.fields(sub):
                 assert any(k.startswith(f"{f.name}.{g.name.split('_')[0]}") for k in keys), g
     assert keys["vertical.v_cpc_m_s"] == ["2.0", "1.8"]
-    assert keys["verified clean: landed"] == [f"{QUICK_N['gains']}/{QUICK_N['gains']}"] * 2
-    assert "verified chamber-weak: 90 % lower bound" in keys
+    n = QUICK_N["gains"]
+    assert keys["clean: landed"] == [f"{n}/{n}"] * 2
+    # quick: the requirements relaxed to what n cases can show, (1 - 0.9) ** (1 / n) at 90 %
+    assert keys["clean: required"] == [f">= {0.1 ** (1 / n) * (1 - 1e-12):g} at 90 %"] * 2
+    assert [float(b) for b in keys["clean: lower bound"]] == pytest.approx([0.1 ** (1 / n)] * 2,
+                                                                          rel=1e-3)
+    assert keys["clean: holds"] == ["yes"] * 2
+    assert keys["verification"][0].startswith("holdout slice ")
+    assert keys["verification"][0] != keys["verification"][1]  # each set its own slice
+    assert "chamber-weak: lower bound" in keys
 
 
 def test_tuning(tmp_path):

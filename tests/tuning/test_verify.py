@@ -1,4 +1,4 @@
-"""verify, export and tune on real campaigns: committed gain sets verify, files round-trip,
+"""verify, export and tune on real campaigns: the requirements file judges, files round-trip,
 bad input exits 2 before any flight, an interrupted tune writes no gain file and resumes."""
 
 from __future__ import annotations
@@ -18,35 +18,93 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import gains_dir, load_gains
 from marsbrake.sim.campaign import CampaignConfig
 from marsbrake.sim.campaign.case import fly_case
+from marsbrake.sim.campaign.requirements import load_requirements
 from marsbrake.studies.cli import main
 from marsbrake.tuning.export import export, snap
 from marsbrake.tuning.objective import _population_case
 from marsbrake.tuning.search_space import search_space
 
 EXPECTED = {
-    # Clopper-Pearson, k = n: (1 - 0.9) ** (1 / n); 200/200 gives 0.98855, 852/852 0.9973
-    "quick_n": 200, "quick_confidence": 0.98, "cp_200": 0.1 ** (1 / 200),
-    "exit_ok": 0, "exit_bad_input": 2, "exit_interrupted": 4,
+    # Clopper-Pearson, k = n: (1 - 0.9) ** (1 / n); 200/200 gives 0.98855
+    "quick_n": 200, "cp_200": 0.1 ** (1 / 200),
+    # the shipped requirements: 0.9995 at 90 % takes ln(0.1) / ln(0.9995) = 4604.4 -> 4605
+    # clean cases, 0.99 at 90 % 229.1 -> 230 a fault class
+    "least_clean": 4605, "least_fault": 230,
+    "exit_ok": 0, "exit_fails": 1, "exit_bad_input": 2, "exit_interrupted": 4,
 }
-GAIN_FILES = sorted(gains_dir().glob("*.toml"))
+PAPER = gains_dir() / "paper.toml"
 
 
-@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.name)
-def test_every_committed_gain_set_verifies_quick(path, tmp_path):
+def lenient_requirements(tmp_path: Path, probability: float, cases: int) -> Path:
+    """The shipped requirements with every class at ``probability`` on ``cases`` cases."""
+    text = load_requirements().table
+    table = {**text, "classes": {name: {"probability": probability, "confidence": 0.9,
+                                        "cases": cases} for name in text["classes"]}}
+    path = tmp_path / f"req-{probability}-{cases}.toml"
+    path.write_text(tomlio.dumps_table(table))
+    return path
+
+
+def test_verify_judges_each_class_against_the_requirements_file(tmp_path, capsys):
+    # 200 clean holdout cases of the paper set against a 0.988 requirement: 200/200 shows
+    # (0.1) ** (1 / 200) = 0.98855 >= 0.988, so the class holds; at 0.99 it cannot (exit 1)
     out = tmp_path / "v.json"
-    code = main(["verify", str(path), "--n", str(EXPECTED["quick_n"]), "--confidence",
-                 str(EXPECTED["quick_confidence"]), "--json", str(out), "--no-progress"])
-    data = json.loads(out.read_text())
-    assert code == EXPECTED["exit_ok"], data["problems"]
-    clean = data["campaigns"][0]
-    assert clean["n_success"] == clean["n_cases"] == EXPECTED["quick_n"]
-    assert clean["lower_bound_90"] == pytest.approx(EXPECTED["cp_200"], rel=1e-9)
+    for probability, code in ((0.988, EXPECTED["exit_ok"]), (0.99, EXPECTED["exit_fails"])):
+        req = tmp_path / f"r{probability}.toml"
+        table = load_requirements().table
+        table["classes"]["clean"] = {"probability": probability, "confidence": 0.9,
+                                     "cases": 200 if probability < 0.989 else 230}
+        req.write_text(tomlio.dumps_table(table))
+        argv = ["verify", str(PAPER), "--requirements", str(req), "--faults", "none", "--n",
+                str(EXPECTED["quick_n"]), "--json", str(out), "--no-progress"]
+        if probability >= 0.989:  # 200 cannot show 0.99: refused before any flight
+            assert main(argv) == EXPECTED["exit_bad_input"]
+            err = capsys.readouterr().err
+            assert "--n" in err and "at least 230" in err
+            continue
+        assert main(argv) == code
+        data = json.loads(out.read_text())
+        clean = data["campaigns"][0]
+        assert clean["n_success"] == clean["n_cases"] == EXPECTED["quick_n"]
+        assert clean["lower_bound"] == pytest.approx(EXPECTED["cp_200"], rel=1e-9)
+        assert data["stream"] == "holdout" and data["holds"]
+        printed = capsys.readouterr().out
+        assert "clean: 200/200 within every limit, 0 failed" in printed
+        assert "required >= 0.988 at 90 %" in printed and "paper: verified" in printed
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.name)
-def test_every_committed_gain_set_verifies_full(path):
-    assert main(["verify", str(path), "--n", "2000", "--no-progress"]) == EXPECTED["exit_ok"]
+def test_verify_refuses_campaigns_too_small_for_the_requirement(tmp_path, capsys):
+    for argv, option, least in ((["--n", "4604"], "--n", EXPECTED["least_clean"]),
+                                (["--fault-n", "229"], "--fault-n", EXPECTED["least_fault"])):
+        t0 = time.perf_counter()
+        assert main(["verify", str(PAPER), *argv]) == EXPECTED["exit_bad_input"]
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and option in err[0] and f"at least {least}" in err[0], err
+        assert time.perf_counter() - t0 < 5.0  # nothing flew
+
+
+@pytest.mark.parametrize("edit, key", [
+    (lambda t: t["classes"]["clean"].update(bogus=1), "classes.clean.bogus"),
+    (lambda t: t["classes"]["clean"].update(probability=1.0), "classes.clean.probability"),
+    (lambda t: t["classes"]["clean"].update(probability=0.0), "classes.clean.probability"),
+    (lambda t: t["classes"]["lte-stuck"].update(confidence=1.5), "classes.lte-stuck.confidence"),
+    (lambda t: t["classes"].pop("chamber-weak"), "classes.chamber-weak"),
+    (lambda t: t["classes"].update(meteor={}), "classes.meteor"),
+    (lambda t: t["limits"].pop("tilt_max_deg"), "limits.tilt_max_deg"),
+    (lambda t: t.update(extra={}), "extra"),
+    (lambda t: t["classes"]["clean"].update(cases=100), "classes.clean.cases"),
+])
+def test_bad_requirements_exit_2_naming_the_key_before_any_flight(tmp_path, capsys, edit, key):
+    table = load_requirements().table
+    edit(table)
+    path = tmp_path / "r.toml"
+    path.write_text(tomlio.dumps_table(table))
+    t0 = time.perf_counter()
+    assert main(["verify", str(PAPER), "--requirements", str(path),
+                 "--json", str(tmp_path / "v.json")]) == EXPECTED["exit_bad_input"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and "Traceback" not in err[0], err
+    assert time.perf_counter() - t0 < 5.0 and not (tmp_path / "v.json").exists()
 
 
 def test_export_round_trips_through_load(tmp_path):
@@ -164,9 +222,10 @@ def test_warm_start_searches_from_the_start_set(tmp_path, monkeypatch):
     start = dataclasses.replace(paper, name="warm", vertical=dataclasses.replace(
         paper.vertical, t_max_s=9.0, h_k_m=7.0))
     export(start, tmp_path / "warm.toml", "a start set")
+    req = lenient_requirements(tmp_path, 0.5, 4)
     assert main(["tune", "--params", "vertical.t_max_s", "--budget", "2", "--cases", "2",
-                 "--workers", "1", "--start", "warm.toml", "--verify-n", "1",
-                 "--verify-fault-n", "0", "--out", "g/w.toml", "--no-progress"]) in (0, 1)
+                 "--workers", "1", "--start", "warm.toml", "--requirements", str(req),
+                 "--out", "g/w.toml", "--no-progress"]) in (0, 1)
     rows = [r for r in (tmp_path / "runs" / "tune" / "w-history.csv").read_text().splitlines()
             if not r.startswith("#")]
     head, first = rows[0].split(","), rows[1].split(",")
@@ -198,7 +257,8 @@ TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--
 
 def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
     hist = tmp_path / "runs" / "tune" / "t-history.csv"
-    proc = _tune(tmp_path, *TINY, "--verify-n", "4", "--verify-fault-n", "0", "--out", "g/t.toml")
+    req = lenient_requirements(tmp_path, 0.5, 4)  # 4/4 show 0.562 >= 0.5 at 90 %
+    proc = _tune(tmp_path, *TINY, "--requirements", str(req), "--out", "g/t.toml")
     t_end = time.time() + 120
     while time.time() < t_end and proc.poll() is None:
         if hist.exists() and len(hist.read_text().splitlines()) >= 2 + 1:
@@ -221,23 +281,33 @@ def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
     row[cols.index("gain.vertical.t_max_s")] = "99.0"
     bad.write_text("\n".join([head, rows_before[1], ",".join(row)]) + "\n")
     assert main(["tune", "--resume", str(bad), "--out", str(tmp_path / "g" / "b.toml")]) == 2
-    # resumed: the recorded rows are replayed, not flown again, and the search completes
-    proc = _tune(tmp_path, "--resume", str(hist), "--verify-n", "4", "--verify-fault-n", "0",
-                 "--out", "g/t.toml", "--workers", "2")
+    # resumed: the recorded rows are replayed, not flown again, and the search completes; the
+    # requirements and the verification sizes come from the history, not from the options
+    proc = _tune(tmp_path, "--resume", str(hist), "--out", "g/t.toml", "--workers", "2")
     out, err = proc.communicate(timeout=300)
-    assert proc.returncode == EXPECTED["exit_ok"], out + err
+    # the gate's verdict depends on the holdout cases, which move with the code digest: either
+    # exported, or refused naming the class and by how much
+    assert proc.returncode in (EXPECTED["exit_ok"], EXPECTED["exit_fails"]), out + err
     n_rec = len(rows_before) - 2
     assert f"({n_rec} from the history)" in out, out
     rows_after = hist.read_text().splitlines()
     assert len(rows_after) == 2 + 12 and rows_after[:2 + n_rec] == rows_before
     assert not list(tmp_path.rglob("*.tmp"))
+    assert main(["tune", "--resume", str(hist), "--verify-n", "8",
+                 "--out", "g/u.toml"]) == EXPECTED["exit_bad_input"]  # sizes are the history's
+    if proc.returncode == EXPECTED["exit_fails"]:
+        assert "not exported" in out and not (tmp_path / "g" / "t.toml").exists()
+        fails = [line for line in out.splitlines() if line.startswith("fails: ")]
+        assert fails and all("lower bound" in f or "on the same cases" in f for f in fails), out
+        return
     # exported: the verified set, its evidence in the header, loadable, and it verifies again
     exported = tmp_path / "g" / "t.toml"
     text = exported.read_text()
     assert "verified clean: 4/4 within the limits" in text and '"optimizer": "cma"' in text
     assert "base set paper, same cases clean: 4/4" in text and '"cma":' in text
+    assert "verification: holdout slice" in text and "code digest 0." in text
     assert load_gains(exported) == load_gains(tmp_path / "runs" / "tune" / "t-best.toml")
-    assert main(["verify", str(exported), "--n", "4", "--seed", "3", "--confidence", "0.5",
+    assert main(["verify", str(exported), "--requirements", str(req), "--faults", "none",
                  "--no-progress"]) == EXPECTED["exit_ok"]
 
 
@@ -246,14 +316,14 @@ def test_resumed_tune_gives_the_uninterrupted_result(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir()
     b.mkdir()
-    args = [*TINY, "--verify-n", "4", "--verify-fault-n", "0", "--out", "g/t.toml"]
+    req = lenient_requirements(tmp_path, 0.5, 4)
+    args = [*TINY, "--requirements", str(req), "--out", "g/t.toml"]
     assert _tune(a, *args).wait(timeout=600) in (0, 1)
     hist = a / "runs" / "tune" / "t-history.csv"
     cut = b / "h.csv"
     lines = hist.read_text().splitlines()
     cut.write_text("\n".join(lines[:2 + 5]) + "\n")
-    assert _tune(b, "--resume", str(cut), "--verify-n", "4", "--verify-fault-n", "0",
-                 "--out", "g/t.toml").wait(timeout=600) in (0, 1)
+    assert _tune(b, "--resume", str(cut), "--out", "g/t.toml").wait(timeout=600) in (0, 1)
     assert cut.read_text() == hist.read_text()
     def body(p):
         return [x for x in p.read_text().splitlines() if not x.startswith("#")]
