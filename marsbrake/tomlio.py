@@ -27,6 +27,9 @@ Rules
   order or degree rounding.
 * Reading: a missing file, a directory, an unreadable or non-UTF-8 file and bad TOML are each a
   :class:`ConfigError` naming the path.
+* Writing: :func:`atomic_write_text` is the one writer of whole files; a file that grows row by
+  row is appended inside :func:`writing`. Either way an ``OSError`` (a full disk, a file system
+  gone read-only) names the path the user asked for, which a command prints in one line.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ import tempfile
 import tomllib
 import types
 import typing
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -345,19 +350,39 @@ def from_canonical(cls: type[T], text: str, where: str = "<canonical text>") -> 
     return from_dict(cls, loads_table(text, where), prefix="", si=True)
 
 
+@contextmanager
+def writing(path: str | os.PathLike) -> Iterator[None]:
+    """Make an ``OSError`` raised inside name ``path`` (its ``filename``), then let it go on.
+
+    ``write`` and ``close`` on a full disk raise ``OSError(ENOSPC)`` without a file name, and
+    a temporary file's errors name the temporary file: this names the output itself, so that
+    the command line reports ``PATH: no space left on device`` in one line (``studies/cli.py``).
+    """
+    try:
+        yield
+    except OSError as exc:
+        exc.filename, exc.filename2 = os.fspath(path), None
+        raise
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename: never half a file."""
+    """Write ``text`` to ``path`` through a temporary file and a rename: never half a file.
+
+    Whatever stops the write (a full disk, an interrupt) leaves ``path`` as it was and no
+    temporary file; an ``OSError`` names ``path`` (:func:`writing`) or the directory not made.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; outputs follow the umask
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with writing(path):
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+        try:
+            os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; outputs follow the umask
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 def _umask() -> int:

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 
 from marsbrake.dynamics import layout  # noqa: E402
 from marsbrake.dynamics.frames import tilt_rad  # noqa: E402
+from marsbrake.tomlio import writing  # noqa: E402
 
 if TYPE_CHECKING:
     from .flight import Landing
@@ -23,14 +24,16 @@ if TYPE_CHECKING:
 def save_png(fig, path: str | Path, dpi: int) -> None:
     """Write ``fig`` to ``path`` through a temporary file and a rename, then close it.
 
-    A figure is never half written, whatever interrupts the write.
+    A figure is never half written, whatever interrupts the write; an ``OSError`` (a full disk)
+    names ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.png")
     try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        tmp.replace(path)
+        with writing(path):
+            fig.savefig(tmp, dpi=dpi, format="png")
+            tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
         plt.close(fig)

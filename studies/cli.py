@@ -1,16 +1,18 @@
 """The ``marsbrake`` command line: one subcommand per job, a module per subcommand.
 
-Exit codes: 0 done, 1 a check failed (or a campaign worker could not start: its error in one
-line), 2 bad input (one line on stderr naming the key or option and the rule, no traceback,
-nothing written), 3 no solution (infeasible problem or a solver that did not converge), 4
-interrupted by the environment (a Dask cluster lost for longer than
-``--cluster-timeout``; the run directory is intact and resumes with ``--resume``).
+Exit codes: 0 done, 1 a check failed (or a campaign worker could not start, or an output could
+not be written, a full disk: the error in one line naming the path), 2 bad input (one line on
+stderr naming the key or option and the rule, no traceback, nothing written), 3 no solution
+(infeasible problem or a solver that did not converge), 4 interrupted by the environment (a
+Dask cluster lost for longer than ``--cluster-timeout``; the run directory is intact and
+resumes with ``--resume``).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 
@@ -20,6 +22,8 @@ from marsbrake.tomlio import ConfigError
 
 EXIT_WORKER_FAILED = 1
 """A campaign worker could not start or load its case function (its error, one line)."""
+EXIT_WRITE_FAILED = 1
+"""An output could not be written during the work (a full disk: the path, one line)."""
 
 # subcommand name -> module in studies/ exposing add_arguments(parser) and run(args) -> int
 COMMANDS = {
@@ -67,6 +71,16 @@ def _terminate_as_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def describe_os_error(exc: OSError) -> str:
+    """Return an ``OSError`` in one line: ``PATH: no space left on device``.
+
+    The writers name the output in ``filename`` (``marsbrake.tomlio.writing``).
+    """
+    what = exc.strerror or str(exc) or type(exc).__name__
+    where = f"{os.fsdecode(exc.filename)}: " if exc.filename is not None else ""
+    return " ".join(f"{where}{what[:1].lower()}{what[1:]}".split())
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code.
 
@@ -91,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     except WorkerError as exc:
         print(f"{prefix}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_WORKER_FAILED
+    except OSError as exc:  # found during the work (inputs are checked before it: exit 2)
+        print(f"{prefix}: error: {describe_os_error(exc)}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from marsbrake.dynamics import load_vehicle
 from marsbrake.gnc.gains import load_gains
 from marsbrake.gnc.navigation import NavigationConfig
@@ -33,6 +35,7 @@ from marsbrake.sim.campaign.run import (
     new_run_dir,
     run_campaign,
 )
+from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.errors import Interrupted, UsageError
@@ -133,8 +136,14 @@ def report(result: CampaignResult) -> str:
     lines.append(f"{'quantity':<22} {'p50':>10} {'p99':>10} {'p99.73':>10}")
     for name, p in s.percentiles.items():
         lines.append(f"{name:<22} {p['50']:>10.4g} {p['99']:>10.4g} {p['99.73']:>10.4g}")
+    heights = np.array([o.separation_height_m for o in result.outcomes], dtype=float)
+    heights = heights[np.isfinite(heights)]
+    if heights.size:  # a minimum: its low tail (paper sec. 3.1 gives 600 m as the least)
+        lines.append(f"separation height [m]: p0.27 {np.percentile(heights, 0.27):.1f}, "
+                     f"min {heights.min():.1f}, p50 {np.percentile(heights, 50):.1f}")
     lines.append("worst: " + ", ".join(f"{w['quantity']} case {w['case_id']}"
                                        for w in s.worst_cases if w["rank"] == 1))
+    lines.append(f"{result.config.stream} seed {result.config.seed}, code {code_digest()}")
     lines.append(f"config sha256 {result.config_hash}")
     lines.append(f"outcome sha256 {s.outcome_sha256}")
     return "\n".join(lines)

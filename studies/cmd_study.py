@@ -121,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
                 code = int(module.run(out, args.quick, workers))
             if _signature(written) not in (None, before):  # written by this run
                 study_kit.stamp_quick(written, args.quick)
-        except KeyboardInterrupt:
-            raise
+        except (KeyboardInterrupt, OSError):
+            raise  # an interrupt, or an output that cannot be written (a full disk), ends all
         except Exception as exc:  # noqa: BLE001 - study all goes on past a failing study
             if len(names) == 1:
                 raise

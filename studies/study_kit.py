@@ -34,7 +34,7 @@ from typing import Any
 from marsbrake.sim.campaign.statistics import json_safe
 from marsbrake.sim.plots import save_png
 from marsbrake.studies.errors import EXIT_NO_SOLUTION
-from marsbrake.tomlio import atomic_write_text
+from marsbrake.tomlio import atomic_write_text, writing
 
 EXIT_DONE, EXIT_CHECK = 0, 1
 PARTIAL = ".partial"
@@ -125,12 +125,16 @@ def csv_text(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def write_png(path: Path, draw: Callable[[Path], None]) -> None:
-    """Call ``draw(tmp)`` to write a PNG to a temporary name beside ``path``, then rename it."""
+    """Call ``draw(tmp)`` to write a PNG to a temporary name beside ``path``, then rename it.
+
+    An ``OSError`` (a full disk) names ``path``, not the temporary file.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.png")
     try:
-        draw(tmp)
-        tmp.replace(path)
+        with writing(path):
+            draw(tmp)
+            tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -243,6 +247,8 @@ class StudyOutputs:
             try:
                 write_png(target, draw)
                 written.append(target)
+            except OSError:
+                raise  # the disk's failure (full, read-only), not the figure's: the command's
             except Exception as exc:  # noqa: BLE001 - a figure that fails is a failed cell
                 self.fail(f"figure {path.name}", f"{type(exc).__name__}: {exc}")
         if not partial and not self.failures:

@@ -22,9 +22,10 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import math
-import multiprocessing
+import pickle
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +35,12 @@ from marsbrake.dynamics import VehicleParams, load_vehicle
 from marsbrake.gnc.gains import GainSet
 from marsbrake.sim.campaign.case import case_inputs
 from marsbrake.sim.campaign.config import CampaignConfig
+from marsbrake.sim.campaign.workers import (
+    probe_pool,
+    refuse_main_rerun,
+    single_thread_env,
+    spawn_pool,
+)
 from marsbrake.sim.flight import fly
 from marsbrake.sim.report import NonFiniteStateError, TouchdownReport
 from marsbrake.sim.scenario import Scenario
@@ -214,10 +221,25 @@ def tasks(grid: CompareGrid, gain_sets: dict[str, GainSet], dispersed: int = 0,
             for st in grid.states() for cid in (None, *range(dispersed))]
 
 
-def _init_worker() -> None:
-    import os
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+def _run_on_workers(todo: list[Task], vehicle: VehicleParams, workers: int,
+                    done: Callable[[int, dict[str, Any]], None]) -> None:
+    """Run every task on ``workers`` processes; ``done(index, row)`` as each one finishes.
+
+    The workers start as a campaign's do (:mod:`sim.campaign.workers`): spawned without the
+    caller's ``__main__`` (a script without a guard is not run again in each), one BLAS thread,
+    each probed first (one that cannot start raises ``WorkerError``, never a hang).
+    """
+    refuse_main_rerun()
+    workers = min(workers, len(todo))
+    with single_thread_env():  # while the pool is open: it spawns its workers as work arrives
+        pool = spawn_pool(workers)
+        try:
+            probe_pool(pool, workers, pickle.dumps(run_task))
+            futures = {pool.submit(run_task, t, vehicle): i for i, t in enumerate(todo)}
+            for fut in cf.as_completed(futures):
+                done(futures[fut], fut.result())
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_compare(grid: CompareGrid, gain_sets: dict[str, GainSet], *, dispersed: int = 0,
@@ -234,7 +256,9 @@ def run_compare(grid: CompareGrid, gain_sets: dict[str, GainSet], *, dispersed: 
     dispersed
         Dispersed campaign cases per state and gain set (0: none), from ``seed``.
     workers
-        Processes (1: in this process); the rows are the same for any number.
+        Processes (1: in this process); the rows are the same for any number. They do not
+        run the caller's ``__main__``: a script without an ``if __name__ == "__main__":``
+        guard calls this as it is.
     progress
         A tqdm bar on stderr (when it is a terminal).
     vehicle
@@ -259,12 +283,11 @@ def run_compare(grid: CompareGrid, gain_sets: dict[str, GainSet], *, dispersed: 
                 results[i] = run_task(t, vehicle)
                 bar.update()
         else:
-            ctx = multiprocessing.get_context("spawn")
-            with cf.ProcessPoolExecutor(workers, ctx, initializer=_init_worker) as pool:
-                futures = {pool.submit(run_task, t, vehicle): i for i, t in enumerate(todo)}
-                for fut in cf.as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.update()
+            def done(i: int, row: dict[str, Any]) -> None:
+                results[i] = row
+                bar.update()
+
+            _run_on_workers(todo, vehicle, workers, done)
     rows = [r for r, t in zip(results, todo) if t.case_id is None]
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r, t in zip(results, todo):

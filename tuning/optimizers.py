@@ -18,6 +18,7 @@ continues to the result the uninterrupted search gives.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -30,7 +31,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from marsbrake.tomlio import ConfigError, atomic_write_text
+from marsbrake.tomlio import ConfigError, atomic_write_text, writing
 
 OPTIMIZERS = ("cma", "de")
 POLISH_FRACTION = 0.2
@@ -96,6 +97,9 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
             first = fh.readline()
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(str(path), f"cannot be read ({exc})") from None
+    if not first:
+        raise ConfigError(str(path), "is empty: no candidate was recorded; start the search "
+                          "again without --resume")
     if not first.startswith(_MAGIC):
         raise ConfigError(str(path), "is not a marsbrake tune history")
     try:
@@ -111,8 +115,22 @@ def read_meta(path: str | os.PathLike) -> dict[str, Any]:
     return meta
 
 
+def _records_nothing(path: Path) -> bool:
+    """Return True for an empty file, or a history's header without a whole row after it."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return False
+    whole = text.split("\n")[:-1]  # what follows the last newline was cut short
+    return not text or (text.startswith(_MAGIC) and not any(r.strip() for r in whole[2:]))
+
+
 class History:
-    """The history CSV: a header line with the search's identity, then one row per point."""
+    """The history CSV: a header line with the search's identity, then one row per point.
+
+    The header comes with the first row, atomically; a row cut short (a full disk, a kill) is
+    dropped on resume. A file without a whole row (empty, a header alone) is no history.
+    """
 
     def __init__(self, path: str | os.PathLike, meta: dict[str, Any], dim: int,
                  score_columns: Sequence[str] | None = None, resume: bool = False):
@@ -121,15 +139,17 @@ class History:
         self.header: list[str] | None = None
         if resume:
             self._read(score_columns)
-        elif self.path.exists():
+        elif self.path.exists() and not _records_nothing(self.path):
             raise ConfigError(str(self.path), "already holds a history: --resume it, or choose "
                               "another --history")
 
     def _read(self, score_columns: Sequence[str] | None) -> None:
         try:
-            lines = self.path.read_text(encoding="utf-8").splitlines()
+            text = self.path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(str(self.path), f"cannot be read ({exc})") from None
+        lines = text.splitlines()
+        torn = len(lines) > 2 and not text.endswith("\n")  # a last row cut short
         if not lines or not lines[0].startswith(_MAGIC):
             raise ConfigError(str(self.path), "is not a marsbrake tune history")
         try:
@@ -140,7 +160,7 @@ class History:
             if meta.get(key) != value:
                 raise ConfigError(f"history.{key}", f"the history was written by another search "
                                   f"({meta.get(key)!r}, this one {value!r})")
-        reader = csv.DictReader(lines[1:])
+        reader = csv.DictReader(lines[1:len(lines) - torn])
         self.header = list(reader.fieldnames or [])
         expected = self._columns(score_columns) if score_columns is not None else None
         if expected is not None:
@@ -196,15 +216,19 @@ class History:
         cols = score.columns()
         row = {"index": index, "phase": phase, **{f"u{i}": float(x) for i, x in enumerate(u)},
                **cols}
+        buf = io.StringIO()
+        if self.header is None:  # a new file: its header and first row at once
+            buf.write(_MAGIC + json.dumps(self.meta, sort_keys=True) + "\n")
+            csv.writer(buf).writerow(list(row))
+        header = self.header or list(row)
+        csv.writer(buf).writerow([repr(float(row[k])) if not isinstance(row[k], int)
+                                  else row[k] for k in header])
         if self.header is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.header = list(row)
-            with self.path.open("w", encoding="utf-8", newline="") as fh:
-                fh.write(_MAGIC + json.dumps(self.meta, sort_keys=True) + "\n")
-                csv.writer(fh).writerow(self.header)
-        with self.path.open("a", encoding="utf-8", newline="") as fh:
-            csv.writer(fh).writerow([repr(float(row[k])) if not isinstance(row[k], int)
-                                     else row[k] for k in self.header])
+            atomic_write_text(self.path, buf.getvalue())
+        else:
+            with writing(self.path), self.path.open("a", encoding="utf-8", newline="") as fh:
+                fh.write(buf.getvalue())
+        self.header = header
         numeric = {k: float(v) for k, v in row.items()}
         if index < len(self.rows):
             self.rows[index] = numeric

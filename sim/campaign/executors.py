@@ -16,40 +16,39 @@ user-set bound, :data:`CLUSTER_TIMEOUT_S` by default) :class:`ClusterLost` is ra
 finished so far are already in the run directory, which resumes (locally or on a cluster) to the
 same digest. Losing one worker is survived: its tasks are rescheduled.
 
-The local workers are spawned processes that do not run the caller's main module: a script
-without an ``if __name__ == "__main__":`` guard, or one read from standard input, would be run
-again (or fail to be found) in every worker, and the pool would hang or every case fail. Only
-when the case function (or an argument of its ``functools.partial``) is defined in ``__main__``
-do the workers import it, in their initializer; a script that then starts a campaign again (no
-guard) is refused there. Before the first chunk every worker is probed: a worker that cannot
-start, or cannot load the case function, raises :class:`WorkerError` in the caller with the
-worker's own error, never a landing failure and never a hang.
+The local workers are spawned processes that do not run the caller's main module, each probed
+before the first chunk (:mod:`.workers`): a worker that cannot start, or cannot load the case
+function, raises :class:`WorkerError` in the caller with the worker's own error, never a landing
+failure and never a hang.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
-import io
 import itertools
-import multiprocessing
-import multiprocessing.context
-import multiprocessing.process
-import multiprocessing.spawn
 import os
 import pickle
-import sys
-import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 from marsbrake.tomlio import ConfigError
 
 from ..outcome import CaseOutcome
+from .workers import (  # noqa: F401 - START_TIMEOUT_S, single_thread_env: imported from here
+    START_TIMEOUT_S,
+    MainModule,
+    WorkerError,
+    _raise_start_error,
+    main_module_for,
+    probe_pool,
+    refuse_main_rerun,
+    single_thread_env,
+    spawn_pool,
+)
 
 if TYPE_CHECKING:
     from .config import CampaignConfig
@@ -61,10 +60,6 @@ POLL_S = 0.5
 """[s] watchdog period."""
 
 MAX_ATTEMPTS = 3  # a single case whose worker dies this many times is recorded as failed
-START_TIMEOUT_S = 300.0
-"""[s] bound on the start of a pool's workers (spawn, imports, loading the case function)."""
-_BLAS_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-              "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
 def run_chunk(case_fn: CaseFunction, config: CampaignConfig,
@@ -85,154 +80,6 @@ def run_chunk(case_fn: CaseFunction, config: CampaignConfig,
     return out
 
 
-class WorkerError(RuntimeError):
-    """A campaign worker could not start or load the case function (the worker's error)."""
-
-
-class _MainRerun(RuntimeError):
-    """A worker importing the caller's main module was asked to start a campaign."""
-
-
-_MAIN_KEYS = ("init_main_from_name", "init_main_from_path")
-_launching = threading.local()  # set while this thread starts one of our workers
-_start_error: str | None = None  # in a worker: why its initializer failed
-_importing_main = ""  # in a worker: the caller's main module its initializer is running
-
-
-def _init_worker(main: tuple[str, str] | None = None) -> None:
-    """Pool initializer: one BLAS thread; import the main module when the case function needs it.
-
-    An error is kept and raised by every task of the worker (:func:`_raise_start_error`), so
-    that the caller gets it as the result of a task, not as a worker that died without a word.
-    """
-    global _start_error, _importing_main
-    for var in _BLAS_VARS:
-        os.environ[var] = "1"
-    if main is None or sys.modules["__main__"].__name__ == "__mp_main__":
-        return
-    me = multiprocessing.process.current_process()
-    _importing_main, me._inheriting = main[1], True  # as during spawn's own bootstrap
-    try:
-        multiprocessing.spawn.prepare(dict([main]))
-    except _MainRerun as exc:
-        _start_error = str(exc)
-    except (Exception, SystemExit) as exc:  # noqa: BLE001 - reported by every task
-        _start_error = (f"importing the main module {main[1]} (the case function is defined "
-                        f"there) raised {type(exc).__name__}: {' '.join(str(exc).split())}")
-    finally:
-        _importing_main = ""
-        del me._inheriting
-
-
-def _raise_start_error() -> None:
-    """Raise :class:`WorkerError` in a worker whose initializer failed."""
-    if _start_error is not None:
-        raise WorkerError(f"a campaign worker could not start: {_start_error}")
-
-
-def _worker_ready(case_blob: bytes) -> int:
-    """Probe task: check the worker's start and load the case function; return its pid."""
-    _raise_start_error()
-    try:
-        pickle.loads(case_blob)
-    except Exception as exc:  # noqa: BLE001 - any failure to load is the worker's setup
-        raise WorkerError(f"a campaign worker could not load the case function: "
-                          f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
-    return os.getpid()
-
-
-def _preparation_data(name: str) -> dict:
-    """``multiprocessing.spawn.get_preparation_data`` without the main module for our workers."""
-    data = _stdlib_preparation_data(name)
-    if getattr(_launching, "active", False):
-        for key in _MAIN_KEYS:
-            data.pop(key, None)
-    return data
-
-
-# installed once per process (a reload does not wrap the wrapper); others get the same data
-_stdlib_preparation_data = getattr(multiprocessing.spawn.get_preparation_data, "__wrapped__",
-                                   multiprocessing.spawn.get_preparation_data)
-_preparation_data.__wrapped__ = _stdlib_preparation_data
-multiprocessing.spawn.get_preparation_data = _preparation_data
-
-
-class _WorkerProcess(multiprocessing.context.SpawnProcess):
-    """A spawned process whose start does not run the parent's ``__main__``."""
-
-    @staticmethod
-    def _Popen(process_obj):  # noqa: N802 - multiprocessing's hook
-        _launching.active = True
-        try:
-            return multiprocessing.context.SpawnProcess._Popen(process_obj)
-        finally:
-            _launching.active = False
-
-
-class _WorkerContext(multiprocessing.context.SpawnContext):
-    """The spawn context with :class:`_WorkerProcess`."""
-
-    Process = _WorkerProcess
-
-
-class _MainFinder(pickle.Pickler):
-    """A pickler that notes whether anything it pickles is defined in ``__main__``."""
-
-    found = ""
-
-    def reducer_override(self, obj):  # noqa: D102 - pickle's hook
-        try:
-            if getattr(obj, "__module__", None) == "__main__" and not self.found:
-                self.found = getattr(obj, "__qualname__", type(obj).__qualname__)
-        except Exception:  # noqa: BLE001, S110 - an odd __getattr__ is not ours to judge
-            pass
-        return NotImplemented
-
-
-def main_module_for(case_fn: CaseFunction) -> tuple[str, str] | None:
-    """Return how the workers import the main module for ``case_fn``, or None (not needed).
-
-    Raises
-    ------
-    ConfigError
-        The case function needs ``__main__`` (it, or something it holds, is defined there)
-        and the main module is no file the workers can import (standard input, ``-c``, an
-        interactive session or a notebook).
-    """
-    finder = _MainFinder(io.BytesIO())
-    finder.dump(case_fn)
-    if not finder.found:
-        return None
-    main = sys.modules["__main__"]
-    name = getattr(getattr(main, "__spec__", None), "name", None)
-    if name is not None:
-        return ("init_main_from_name", name)
-    path = getattr(main, "__file__", None)
-    if path is not None:
-        orig = multiprocessing.process.ORIGINAL_DIR
-        path = os.path.normpath(os.path.join(orig, path) if orig is not None else path)
-        if os.path.isfile(path):
-            return ("init_main_from_path", path)
-    raise ConfigError("case_fn", f"{finder.found} is defined in the main module, which worker "
-                      "processes cannot import (standard input, -c or an interactive session): "
-                      "define it in a module file and import it from there")
-
-
-@contextmanager
-def single_thread_env() -> Iterator[None]:
-    """Set the BLAS thread variables while workers are spawned, so that they inherit them."""
-    saved = {v: os.environ.get(v) for v in _BLAS_VARS}
-    os.environ.update({v: "1" for v in _BLAS_VARS})
-    try:
-        yield
-    finally:
-        for var, value in saved.items():
-            if value is None:
-                os.environ.pop(var, None)
-            else:
-                os.environ[var] = value
-
-
 class ClusterLost(RuntimeError):
     """The Dask scheduler or every worker was lost for longer than the cluster timeout."""
 
@@ -248,19 +95,14 @@ class LocalBackend:
     """
 
     def __init__(self, workers: int):
-        if _importing_main:
-            raise _MainRerun(
-                f"the workers import the main module {_importing_main}, since the case "
-                "function is defined there, and it starts a campaign again: put the script's "
-                "statements under 'if __name__ == \"__main__\":'")
+        refuse_main_rerun()
         self.capacity = workers
-        self._main: tuple[str, str] | None = None
+        self._main: MainModule | None = None
         self._case_blob: bytes | None = None  # the case function the workers were probed with
         self.executor = self._new()
 
     def _new(self) -> cf.Executor:
-        return cf.ProcessPoolExecutor(self.capacity, _WorkerContext(),
-                                      initializer=_init_worker, initargs=(self._main,))
+        return spawn_pool(self.capacity, self._main)
 
     def start(self, case_fn: CaseFunction) -> None:
         """Make the workers ready to fly ``case_fn``: import ``__main__`` if it needs it, probe.
@@ -285,35 +127,11 @@ class LocalBackend:
         """Run one probe per worker; raise :class:`WorkerError` at the first that fails."""
         self._case_blob = None
         try:
-            futures = [self.executor.submit(_worker_ready, blob) for _ in range(self.capacity)]
-            done, pending = cf.wait(futures, START_TIMEOUT_S, cf.FIRST_EXCEPTION)
-            for fut in done:
-                fut.result()
-        except BrokenProcessPool:
-            problem = ("a campaign worker exited while starting (its own error, if any, is on "
-                       "standard error)")
-        except WorkerError as exc:
-            problem = str(exc)
-        except Exception as exc:  # noqa: BLE001 - whatever stops a probe stops the campaign
-            problem = f"a campaign worker could not start: {type(exc).__name__}: {exc}"
-        else:
-            if not pending:
-                self._case_blob = blob
-                return
-            problem = f"the campaign workers did not start within {START_TIMEOUT_S:g} s"
-        self._abandon()
-        raise WorkerError(" ".join(problem.split()))
-
-    def _abandon(self) -> None:
-        """Stop a pool whose workers failed to start, without waiting for the others' start."""
-        # the pool's own processes (a private attribute since Python 3.2; none if it changes)
-        processes = list((getattr(self.executor, "_processes", None) or {}).values())
-        self.executor.shutdown(wait=False, cancel_futures=True)
-        for proc in processes:
-            proc.terminate()
-        for proc in processes:
-            proc.join(5)
-        self.executor = self._new()  # not started: closing it costs nothing
+            probe_pool(self.executor, self.capacity, blob)
+        except WorkerError:  # the pool was stopped: a new one, not started, costs nothing
+            self.executor = self._new()
+            raise
+        self._case_blob = blob
 
     def rebuild(self) -> None:
         """Replace a broken pool by a new one (probed again, so a start failure is raised)."""
@@ -503,7 +321,7 @@ def run_chunks(backend: LocalBackend | DaskBackend, case_fn: CaseFunction,
         for fut in done:
             chunk = in_flight.pop(fut)
             try:
-                on_done(fut.result())
+                outcomes = fut.result()
             except BrokenProcessPool as exc:
                 broken = exc
                 lost(chunk, exc)
@@ -519,6 +337,8 @@ def run_chunks(backend: LocalBackend | DaskBackend, case_fn: CaseFunction,
                     backend.check()
                 else:
                     lost(chunk, exc)
+            else:
+                on_done(outcomes)  # what this raises (a full disk) is the caller's, no worker's
         if broken is not None:
             # every chunk in the broken pool is lost with it
             for chunk in in_flight.values():

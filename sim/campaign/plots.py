@@ -65,5 +65,7 @@ def campaign_figure(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits) ->
 
 def plot_campaign(outcomes: Sequence[CaseOutcome], limits: TouchdownLimits,
                   path: str | os.PathLike) -> None:
-    """Draw :func:`campaign_figure` into a PNG file."""
-    campaign_figure(outcomes, limits).savefig(path, dpi=120)
+    """Draw :func:`campaign_figure` into a PNG file (atomically: :func:`sim.plots.save_png`)."""
+    from ..plots import save_png
+
+    save_png(campaign_figure(outcomes, limits), path, dpi=120)

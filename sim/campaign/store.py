@@ -34,7 +34,7 @@ import numpy as np
 import scipy
 
 import marsbrake
-from marsbrake.tomlio import ConfigError, atomic_write_text
+from marsbrake.tomlio import ConfigError, atomic_write_text, writing
 
 from ..outcome import CSV_FIELDS, CaseOutcome
 
@@ -178,12 +178,17 @@ class RunStore:
         self.write_summary()
 
     def append(self, outcomes: list[CaseOutcome]) -> None:
-        """Append one finished chunk to the CSVs, flushed and fsynced."""
+        """Append one finished chunk to the CSVs, flushed and fsynced.
+
+        A write cut short (a full disk) leaves at most half a last row, which a resume drops;
+        its ``OSError`` names the file.
+        """
         for name, rows in ((CASES, [_row(self.config_hash, o) for o in outcomes]),
                            (TIMING, [[o.case_id, repr(o.wall_time_s)] for o in outcomes])):
             buf = io.StringIO()
             csv.writer(buf, lineterminator="\n").writerows(rows)
-            with (self.run_dir / name).open("a", encoding="utf-8", newline="") as fh:
+            path = self.run_dir / name
+            with writing(path), path.open("a", encoding="utf-8", newline="") as fh:
                 fh.write(buf.getvalue())
                 fh.flush()
                 os.fsync(fh.fileno())

@@ -17,8 +17,9 @@ EXPECTED = {
     # the planted graph a -> b -> c -> a has exactly one cycle
     "planted_cycle": ["pkg.a", "pkg.b", "pkg.c", "pkg.a"],
     # the campaign's modules, one job each (the redesign's "sim in rooms")
-    "campaign_modules": {"case", "config", "dispersions", "executors", "faults", "plots", "run",
-                         "seeds", "selftest", "statistics", "store"},
+    "campaign_modules": {"case", "config", "dispersions", "executors", "faults", "plots",
+                         "requirements", "run", "seeds", "selftest", "statistics", "store",
+                         "workers"},
 }
 
 

@@ -4,20 +4,45 @@ import csv
 import dataclasses
 import json
 import os
+import struct
 import types
 
+import numpy as np
 import pytest
+from scipy.optimize import brentq
+from scipy.stats import binom
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 from marsbrake.gnc.gains import GainSet, load_gains  # noqa: E402
 from marsbrake.studies import cmd_study, study_gains, study_montecarlo  # noqa: E402
 from marsbrake.studies.cli import main  # noqa: E402
-from marsbrake.studies.study_kit import StudyOutputs  # noqa: E402
+from marsbrake.studies.study_kit import StudyOutputs, gain_sets  # noqa: E402
+from marsbrake.tuning.verification import gains_holdout_slice  # noqa: E402
 
 # the paper's numbers the paper table must quote (sec. 3.2.2, Fig. 10; sec. 3.3, Figs. 13-17)
 PAPER = {1.33, 2.65, 127.0, 15.0, 1.65, 10.0, 500.0, 87.0}
 QUICK_N = {"montecarlo": 40, "faults": 20, "sensitivity": 200, "gains": 10}
+FIGURES = {
+    # matplotlib writes figsize x dpi pixels; the studies save at 110 dpi (study_kit.save_figure)
+    "dpi": 110,
+    # studies/plots_paper.py: Fig. 10 12 x 4.5 in, Figs. 13-16 16 x 8.5 in, Fig. 17 12 x 5 in
+    "paper_in": {"paper-fig10": (12, 4.5), "paper-fig13-16": (16, 8.5), "paper-fig17": (12, 5)},
+    # their curves: ours in the default first colour, the paper's values in tab:red; measured
+    # at least 1310 and 294 pixels of exactly those colours, none in a figure without them
+    "ours_colour": "tab:blue", "ours_pixels": 500,
+    "paper_colour": "tab:red", "paper_pixels": 100,
+    "colour_tol": 1.5 / 255,  # the PNG's 8-bit channels
+    # the faults figure (studies/study_plots.py): 9 x (0.55 classes x sets + 1.8) in; each set's
+    # bars (colour C<i> at alpha 0.8 on white) run from the axis' left end, max(0, min(0.9,
+    # least lower bound - 0.02)), to the success rate, so the two sets' bar areas stand as their
+    # summed lengths; 5 % covers the bars' antialiased edges and the equal legend patches
+    # (measured 1.6 %); one set's bars drawn 0.05 short (a rate for another) move it by 39 %
+    "faults_area_rel": 0.05,
+}
+# Clopper-Pearson by its definition, independently of scipy's beta quantile the shipped bound
+# uses: the p at which P(X >= k | n, p) = 1 - 0.9, by root finding, to 1e-12
+CONFIDENCE = 0.9
 
 
 def study(name, out, *extra):
@@ -42,10 +67,37 @@ def test_paper(tmp_path):
             assert float(r["ours - paper"]) == pytest.approx(float(r["ours"])
                                                              - float(r["paper"]))
             assert "sec." in r["paper source"]
-    for stem in ("paper-fig10", "paper-fig13-16", "paper-fig17"):
-        assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 10_000
+    import matplotlib.image
+
+    for stem, (w_in, h_in) in FIGURES["paper_in"].items():
+        path = tmp_path / "figures" / f"{stem}.png"
+        assert png_size(path) == (round(w_in * FIGURES["dpi"]), round(h_in * FIGURES["dpi"]))
+        image = matplotlib.image.imread(path)
+        assert colour_pixels(image, FIGURES["ours_colour"]) >= FIGURES["ours_pixels"], stem
+        assert colour_pixels(image, FIGURES["paper_colour"]) >= FIGURES["paper_pixels"], stem
     data = json.loads((tmp_path / "data" / "paper.json").read_text())
     assert data["reports"]["paper-worst"]["success"]
+
+
+def png_size(path):
+    """(width, height) from the PNG header (IHDR)."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
+    return struct.unpack(">II", head[16:24])
+
+
+def colour_pixels(image, colour, alpha=1.0):
+    """Pixels of ``image`` (imread, 0..1) of ``colour`` drawn at ``alpha`` on white."""
+    import matplotlib.colors
+
+    rgb = alpha * np.array(matplotlib.colors.to_rgb(colour)) + (1 - alpha)
+    return int(np.sum(np.all(np.abs(image[..., :3] - rgb) <= FIGURES["colour_tol"], axis=-1)))
+
+
+def clopper_pearson_by_root(k, n):
+    if k == 0:
+        return 0.0
+    return brentq(lambda p: binom.sf(k - 1, n, p) - (1 - CONFIDENCE), 1e-12, 1.0, xtol=1e-14)
 
 
 def test_montecarlo(tmp_path):
@@ -64,14 +116,45 @@ def test_montecarlo(tmp_path):
 
 
 def test_faults(tmp_path):
+    """Every row of the table is its JSON cell: n cases of the set's holdout slice, successes
+    and failures that add up to n, the Clopper-Pearson bound of those counts; the figure's bars
+    are those rates."""
     assert study("faults", tmp_path) == 0
     rows = read_csv(tmp_path / "tables" / "faults.csv")
+    data = json.loads((tmp_path / "data" / "faults.json").read_text())
     from marsbrake.sim.campaign.faults import FAULT_NAMES
 
-    assert [r["fault class"] for r in rows if r["gain set"] == "paper"] == ["none",
-                                                                            *FAULT_NAMES]
-    assert all(r["landed"].endswith(f"/{QUICK_N['faults']}") for r in rows)
-    assert (tmp_path / "figures" / "faults.png").is_file()
+    n = QUICK_N["faults"]
+    sets = [stem for stem, _ in gain_sets()]
+    classes = ["none", *FAULT_NAMES]
+    assert [(r["gain set"], r["fault class"]) for r in rows] == [(s, c) for s in sets
+                                                                for c in classes]
+    assert data["n"] == n and not data["failed_cells"]
+    assert data["slices"] == {stem: gains_holdout_slice(g) for stem, g in gain_sets()}
+    for r in rows:
+        cell = data["sets"][r["gain set"]][r["fault class"]]
+        k = cell["n_success"]
+        assert cell["n_cases"] == n and k + sum(cell["failures"].values()) == n
+        assert r["landed"] == f"{k}/{n}"
+        assert float(r["90 % lower bound"]) == cell["lower_bound_90"]
+        assert cell["lower_bound_90"] == pytest.approx(clopper_pearson_by_root(k, n), abs=1e-12)
+        assert float(r["fuel mean [kg]"]) == cell["fuel_mean_kg"]
+        assert r["failures by cause"] == (", ".join(f"{c} {m}" for c, m in cell[
+            "failures"].items()) or "none")
+    import matplotlib.image
+
+    path = tmp_path / "figures" / "faults.png"
+    assert png_size(path) == (round(9 * FIGURES["dpi"]), round(
+        (0.55 * len(classes) * len(sets) + 1.8) * FIGURES["dpi"]))
+    image = matplotlib.image.imread(path)
+    cells = [[data["sets"][s][c] for c in classes] for s in sets]
+    left = max(0.0, min(0.9, min(c["lower_bound_90"] for cs in cells for c in cs) - 0.02))
+    lengths = [sum(c["success_rate"] - left for c in cs) for cs in cells]
+    areas = [colour_pixels(image, f"C{i}", alpha=0.8) for i in range(len(sets))]
+    assert areas[0] > 0
+    for length, area in zip(lengths[1:], areas[1:]):
+        assert area / areas[0] == pytest.approx(length / lengths[0], rel=FIGURES[
+            "faults_area_rel"])
 
 
 def test_sensitivity(tmp_path):

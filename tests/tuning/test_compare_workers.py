@@ -1,0 +1,77 @@
+"""``run_compare`` on worker processes, called from a script without a ``__main__`` guard.
+
+Its workers start as a campaign's (``sim/campaign/workers.py``): spawned without the caller's
+main module, one BLAS thread, probed first. Before, ``compare`` had its own spawn pool, which
+ran the script again in every worker: a script without a guard, or one read from standard
+input, ended in ``BrokenProcessPool`` with the script's first line printed three times. The
+rows on two workers are those of one process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from marsbrake.gnc.gains import load_gains
+from marsbrake.tuning.compare import run_compare
+from marsbrake.tuning.compare_grid import load_grid
+
+EXPECTED = {
+    # measured (paper gains, the quick grid's four corners, one process and two workers alike):
+    # heuristic fuel over the optimum's from the same separation state
+    "ratios": (1.3980668081595922, 1.3609831559126695, 1.2470498148181128, 1.2330543973622434),
+    "rel": 1e-6,
+    "same_rel": 1e-10,  # two workers against one process
+    "timeout_s": 300,
+}
+SCRIPT = """import json, sys
+print("script start", file=sys.stderr, flush=True)
+from marsbrake.gnc.gains import load_gains
+from marsbrake.tuning.compare import run_compare
+from marsbrake.tuning.compare_grid import load_grid
+
+result = run_compare(load_grid("quick"), {"paper": load_gains()}, workers=2, progress=False)
+print(json.dumps(result.rows))
+"""
+
+
+@pytest.fixture(scope="module")
+def in_process():
+    return run_compare(load_grid("quick"), {"paper": load_gains()}, workers=1,
+                       progress=False).rows
+
+
+def _same(a, b) -> None:
+    """Rows equal: numbers to ``same_rel``, the rest exactly."""
+    assert a.keys() == b.keys()
+    for key, value in a.items():
+        if isinstance(value, dict):
+            _same(value, b[key])
+        elif isinstance(value, float):
+            assert b[key] == pytest.approx(value, rel=EXPECTED["same_rel"]), key
+        else:
+            assert b[key] == value, key
+
+
+@pytest.mark.parametrize("how", ["file", "stdin"])
+def test_compare_from_a_script_without_a_guard_runs_it_once(how, in_process, tmp_path):
+    script = tmp_path / "compare_script.py"
+    script.write_text(SCRIPT)
+    args = [str(script)] if how == "file" else ["-"]
+    proc = subprocess.run([sys.executable, *args], cwd=tmp_path, capture_output=True, text=True,
+                          input=SCRIPT if how == "stdin" else None,
+                          env=dict(os.environ, MPLBACKEND="Agg"),
+                          timeout=EXPECTED["timeout_s"])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stderr.count("script start") == 1  # the workers did not run the script
+    assert "Traceback" not in proc.stderr
+    (line,) = proc.stdout.splitlines()
+    rows = json.loads(line)
+    assert [r["ratio"] for r in rows] == pytest.approx(EXPECTED["ratios"], rel=EXPECTED["rel"])
+    assert len(rows) == len(in_process)
+    for mine, theirs in zip(in_process, rows):
+        _same(mine, theirs)
