@@ -96,7 +96,7 @@ def _rhs(x, u, p, c, xdot, aux):
               rtz + ltz, rfx, rfy, rfz)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_free(x, u, p, c, xdot, aux):
     """:func:`_rhs` with the riser detached and every foot off the ground (no load terms)."""
     _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -170,15 +170,7 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     xdot[11] = (ty + ety - (wz * ixx * wx - wx * izz * wz)) / iyy
     xdot[12] = (tz + etz - (wx * iyy * wy - wy * ixx * wx)) / izz
     xdot[13] = -((p1 + p2 + p3 + p4) / (c[_VE] * p[4]) + lte_flow / c[_VE_LTE])
-    rate = c[_RATE_MAX]
-    cmd = _clip(u[0], c[_TCD_MIN], c[_TCD_MAX])
-    xdot[14] = _clip((cmd - x[14]) / (c[_DRIVE_LAG] * p[20]), -rate, rate)
-    cmd = _clip(u[1], -c[_TCC_MAX], c[_TCC_MAX])
-    xdot[15] = _clip((cmd - x[15]) / (c[_DRIVE_LAG] * p[21]), -rate, rate)
-    cmd = _clip(u[2], -c[_TCC_MAX], c[_TCC_MAX])
-    xdot[16] = _clip((cmd - x[16]) / (c[_DRIVE_LAG] * p[22]), -rate, rate)
-    thrust_cmd = u[3] * p[3] * (c[_PMIN] + c[_TCD_SLOPE] * (x[14] - c[_TCD_MIN]))
-    xdot[17] = (thrust_cmd - thrust) / (c[_THRUST_LAG] * p[23])
+    _drive_rates(x, u, p, c, xdot)
     # canopy: riser pull (the reaction of the lander's), quadratic drag against the wind, gravity
     vrx, vry, vrz = x[21] - p[25], x[22] - p[26], x[23] - p[27]
     drag = 0.0 if p[24] == 0.0 else p[24] * math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
@@ -190,6 +182,24 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     aux[0], aux[1], aux[2] = fbx, fby, fbz
     aux[3], aux[4], aux[5], aux[6] = p1, p2, p3, p4
     aux[7], aux[8], aux[9] = tx, ty, tz
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _drive_rates(x, u, p, c, xdot):
+    """Write the entries of :func:`_rhs` that ``u[0:4]`` enters into ``xdot[14:18]``.
+
+    The drives' and the thrust's rates: the inputs TCD, TCC1, TCC2 and engine on enter nothing
+    else.
+    """
+    rate = c[_RATE_MAX]
+    cmd = _clip(u[0], c[_TCD_MIN], c[_TCD_MAX])
+    xdot[14] = _clip((cmd - x[14]) / (c[_DRIVE_LAG] * p[20]), -rate, rate)
+    cmd = _clip(u[1], -c[_TCC_MAX], c[_TCC_MAX])
+    xdot[15] = _clip((cmd - x[15]) / (c[_DRIVE_LAG] * p[21]), -rate, rate)
+    cmd = _clip(u[2], -c[_TCC_MAX], c[_TCC_MAX])
+    xdot[16] = _clip((cmd - x[16]) / (c[_DRIVE_LAG] * p[22]), -rate, rate)
+    thrust_cmd = u[3] * p[3] * (c[_PMIN] + c[_TCD_SLOPE] * (x[14] - c[_TCD_MIN]))
+    xdot[17] = (thrust_cmd - x[17]) / (c[_THRUST_LAG] * p[23])
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -215,22 +225,26 @@ def _rk4_batch(x, u, p, c, dt, substeps, out):
     aux = np.empty(10)
     for i in range(x.shape[0]):
         out[i] = x[i]
-        _rk4_inplace(out[i], u[i], p[i], c, dt, substeps, k1, k2, k3, k4, z, aux)
+        _rk4_inplace(out[i], u[i], p[i], c, dt, substeps, False, k1, k2, k3, k4, z, aux)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
+def _rk4_inplace(xi, u, p, c, dt, substeps, k1_given, k1, k2, k3, k4, z, aux):
     """Advance one case ``xi`` in place by ``dt`` in ``substeps`` RK4 steps (scratch given).
 
-    The closed loop's compiled twin (``sim.flight``) calls it with its own scratch arrays.
+    ``k1_given``: ``k1`` already holds :func:`_rhs` at ``xi`` under ``u``, the first stage of
+    the first step (the closed loop's last right-hand side: ``sim.flight_kernel``). The closed
+    loop's compiled twin calls it with its own scratch arrays.
     """
     nx = xi.shape[0]
     h = dt / substeps
-    for _ in range(substeps):
-        if _free_over(xi, u, p, c, h):
-            _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux)
+    for step in range(substeps):
+        given = k1_given and step == 0
+        if _free_over(xi, u, p, c, h):  # then _rhs is _rhs_free, number for number
+            _rk4_free(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
             continue
-        _rhs(xi, u, p, c, k1, aux)
+        if not given:
+            _rhs(xi, u, p, c, k1, aux)
         for k in range(nx):
             z[k] = xi[k] + h / 2 * k1[k]
         _rhs(z, u, p, c, k2, aux)
@@ -245,10 +259,14 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1, k2, k3, k4, z, aux):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _rk4_free(xi, u, p, c, h, k1, k2, k3, k4, z, aux):
-    """One RK4 step of ``h`` in place with :func:`_rhs_free` (no load terms)."""
+def _rk4_free(xi, u, p, c, h, k1_given, k1, k2, k3, k4, z, aux):
+    """One RK4 step of ``h`` in place with :func:`_rhs_free` (no load terms).
+
+    ``k1_given``: as :func:`_rk4_inplace`.
+    """
     nx = xi.shape[0]
-    _rhs_free(xi, u, p, c, k1, aux)
+    if not k1_given:
+        _rhs_free(xi, u, p, c, k1, aux)
     for k in range(nx):
         z[k] = xi[k] + h / 2 * k1[k]
     _rhs_free(z, u, p, c, k2, aux)

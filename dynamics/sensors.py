@@ -146,12 +146,25 @@ def pack_imu(params: ImuParams, gyro_scale_B=None, accel_scale_B=None) -> np.nda
                     dtype=float)
 
 
+_BEAMS_B: dict[str, tuple[float, ...]] = {}
+
+
+def _beams_of(params: DvdmParams) -> tuple[float, ...]:
+    """Return the beam directions of ``params`` (row-major), computed once per geometry."""
+    key = repr((params.beam_cant_rad, params.beam_azimuths_rad))
+    beams = _BEAMS_B.get(key)
+    if beams is None:
+        if len(_BEAMS_B) >= 16:
+            _BEAMS_B.clear()
+        beams = _BEAMS_B[key] = tuple(np.ravel(params.beam_directions_B))
+    return beams
+
+
 def pack_dvdm(params: DvdmParams) -> np.ndarray:
     """(V_SIZE,) DVDM parameters."""
     return np.array([math.cos(params.incidence_max_rad), params.range_max_m,
                      params.range_noise_m, params.range_noise_fraction,
-                     params.velocity_noise_m_s, *np.ravel(params.beam_directions_B)],
-                    dtype=float)
+                     params.velocity_noise_m_s, *_beams_of(params)], dtype=float)
 
 
 def pack_feet(params: TouchSensorParams) -> np.ndarray:
@@ -159,7 +172,7 @@ def pack_feet(params: TouchSensorParams) -> np.ndarray:
     return np.array(params.foot_positions_B_m, dtype=float).reshape(4, 3)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def imu_measure(ip, dtheta_true, dv_true, dt, rate_lim, noise, dtheta_out, dv_out):
     """Measured increments of one step into ``dtheta_out`` [rad], ``dv_out`` [m/s].
 

@@ -137,7 +137,7 @@ def c3_start(k, g, vx_m_s, vy_m_s, vr_m_s, attitude_error_rad, forecast_t_max_s)
     k[K_STARTED] = 1.0
 
 
-@flight_function
+@flight_function(inline="always")
 def c3_cycle(k, g, ip, t_since_closure_s, dt_it_s, vx, vy, q_nav, w_nav, dt_s,
              specific_force_m_s2, cmd):
     """One cycle of C_3 and C_2: TCC1, TCC2 into ``cmd[1:3]``, the LTE levels into ``cmd[4:12]``.
@@ -233,7 +233,7 @@ def lte_levels(g, er, w, w_pr, cmd):
         cmd[4 + j] = row[j]
 
 
-@flight_function
+@flight_function(inline="always")
 def c1_cycle(timers, g, w_roll_rad_s, dt_s, cmd):
     """C_1 rate damping on the roll rate; LTE levels into ``cmd[4:12]``."""
     n, first, duration = 0, 0, 0.0

@@ -87,7 +87,13 @@ def accumulate(s, r, fx, fy, fz, dt):
 
 @flight_function
 def propagate_covariance(s, c):
-    """Bring the covariance up to now with the increments accumulated since the last step."""
+    """Bring the covariance up to now with the increments accumulated since the last step.
+
+    Only the rows h, v of ``N = Phi - I`` are non-zero, and in the v rows only the columns phi
+    and bias: ``Phi P`` changes the rows h, v of ``P`` and ``(Phi P) Phi^T`` its columns h, v, so
+    only those are computed, and a product with a zero of ``N`` (by structure, or by the data)
+    is skipped. The other entries stay ``P``'s, symmetrised like the rest.
+    """
     t = s[N_TCOV]
     if not t > 0.0:
         return
@@ -104,30 +110,36 @@ def propagate_covariance(s, c):
             nm[1 + i, E_BA + j] = -s[N_CINT + 3 * i + j]
     for j in range(E_PHI, E_N):
         nm[0, j] = 0.5 * t * (n0 * nm[1, j] + n1 * nm[2, j] + nm[3, j])
-    p = np.empty((E_N, E_N))
-    for i in range(E_N):
-        for j in range(E_N):
-            p[i, j] = s[N_P + E_N * i + j]
-    m = p.copy()  # m = Phi P: rows 0..3 change
+    # the sums run over k in ascending order, each over a whole row or column at once
+    m = np.empty((4, E_N))  # m = Phi P: its rows h, v (the others are P's)
     for i in range(4):
         for j in range(E_N):
-            acc = p[i, j]
-            for k in range(1, E_N):
-                if nm[i, k] != 0.0:
-                    acc += nm[i, k] * p[k, j]
-            m[i, j] = acc
-    q = m.copy()  # q = m Phi^T: columns 0..3 change
-    for i in range(E_N):
-        for j in range(4):
-            acc = m[i, j]
-            for k in range(1, E_N):
-                if nm[j, k] != 0.0:
-                    acc += m[i, k] * nm[j, k]
-            q[i, j] = acc
+            m[i, j] = s[N_P + E_N * i + j]
+        for k in range(1 if i == E_H else E_PHI, E_N):  # N[v, h or v] = 0
+            if nm[i, k] != 0.0:
+                for j in range(E_N):
+                    m[i, j] += nm[i, k] * s[N_P + E_N * k + j]
+    q = np.empty((E_N, 4))  # q = m Phi^T: its columns h, v (the others are m's)
+    for j in range(4):
+        for i in range(4):
+            q[i, j] = m[i, j]
+        for i in range(4, E_N):
+            q[i, j] = s[N_P + E_N * i + j]
+        for k in range(1 if j == E_H else E_PHI, E_N):
+            if nm[j, k] != 0.0:
+                for i in range(4):
+                    q[i, j] += m[i, k] * nm[j, k]
+                for i in range(4, E_N):
+                    q[i, j] += s[N_P + E_N * i + k] * nm[j, k]
     noise = (c[C_Q_H], c[C_Q_V], c[C_Q_PHI], c[C_Q_BA])
     for i in range(E_N):
         for j in range(i, E_N):
-            v = 0.5 * (q[i, j] + q[j, i])
+            if j < 4:
+                v = 0.5 * (q[i, j] + q[j, i])
+            elif i < 4:  # column j of q is m's
+                v = 0.5 * (m[i, j] + q[j, i])
+            else:  # P's own entries (read here only, before they are written)
+                v = 0.5 * (s[N_P + E_N * i + j] + s[N_P + E_N * j + i])
             if i == j:
                 v += noise[_block(i)] * t
             s[N_P + E_N * i + j] = v
@@ -158,13 +170,11 @@ def scalar_update(s, c, h, innovation, r):
     Joseph form for a scalar measurement, symmetric by construction; a gated innovation
     (beyond ``C_GATE`` predicted sigmas) counts in ``N_GATED`` and changes nothing.
     """
-    m = np.zeros(E_N)
-    for i in range(E_N):
-        acc = 0.0
-        for k in range(E_N):
-            if h[k] != 0.0:
-                acc += s[N_P + E_N * i + k] * h[k]
-        m[i] = acc
+    m = np.zeros(E_N)  # P h^T, its sums over k in ascending order, a column of P at a time
+    for k in range(E_N):
+        if h[k] != 0.0:
+            for i in range(E_N):
+                m[i] += s[N_P + E_N * i + k] * h[k]
     sv = r
     for i in range(E_N):
         sv += h[i] * m[i]

@@ -47,6 +47,24 @@ def pack_gains(gains: GainSet) -> np.ndarray:
     return out
 
 
+_LAST_PACKED: tuple = (None, None)
+
+
+def packed_gains(gains: GainSet) -> np.ndarray:
+    """:func:`pack_gains` of ``gains``, packed once per object: the array is shared, read only.
+
+    A ``GainSet`` is frozen and holds numbers only, so one object always packs to the same
+    array: the array of the last object asked for is kept for as long as that object is asked
+    for again (every case of a campaign asks with its config's one object). The callers read it
+    (:func:`gnc.onboard.new_onboard` gives the flight a copy).
+    """
+    global _LAST_PACKED
+    last = _LAST_PACKED  # one read: another thread may replace it meanwhile
+    if last[0] is not gains:
+        last = _LAST_PACKED = (gains, pack_gains(gains))
+    return last[1]
+
+
 # vertical channel (UPR)
 V_G = index("vertical.gravity_m_s2")
 V_A_PR = index("vertical.a_pr_m_s2")

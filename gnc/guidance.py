@@ -164,7 +164,7 @@ def intense_braking_forecast(g, a_m_s2, h_m, vr_m_s):
     return (h_m - h_it) / speed - g[V_IT_LEAD]
 
 
-@flight_function
+@flight_function(inline="always")
 def upr_cycle(s, g, t_s, h_m, vr_m_s, drift_m_s, dt_s, dvdm_fix, horizontal_m_s, trim_rad):
     """Advance the mode logic by one cycle and form the TCD command [rad] (eq. 4).
 

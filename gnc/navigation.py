@@ -142,6 +142,25 @@ def new_navigation(config: NavigationConfig, q_LB0, r_L0, v_L0, h0_m: float | No
     t0_s
         [s] onboard time at start.
     """
+    c, p0 = _constants_of(config)
+    q = [float(v) for v in q_LB0]
+    norm = math.sqrt(sum(v * v for v in q))
+    s = np.zeros(N_SIZE)
+    s[N_Q:N_Q + 4] = [v / norm for v in q]
+    s[N_R:N_R + 3] = r_L0
+    s[N_V:N_V + 3] = v_L0
+    s[N_H] = s[N_R + 2] if h0_m is None else h0_m
+    s[N_T] = s[N_T0] = t0_s
+    s[N_PH] = config.height_sigma0_m ** 2
+    s[N_PV:N_PV + 3] = config.velocity_sigma0_m_s ** 2
+    s[N_PG] = config.gradient_sigma0 ** 2
+    s[N_TFIX] = -math.inf
+    s[N_P:N_P + E_N * E_N] = p0
+    return c.copy(), s, np.zeros((3, B_SIZE))
+
+
+def navigation_constants(config: NavigationConfig) -> np.ndarray:
+    """(C_SIZE,) the navigation's constants of ``config`` (layout ``C_*``)."""
     c = np.zeros(C_SIZE)
     c[:C_D_B] = (config.gravity_m_s2, config.dvdm_max_age_polls * config.dvdm_poll_period_s,
                  config.dvdm_cutoff_height_m, config.dvdm_range_noise_m,
@@ -156,21 +175,27 @@ def new_navigation(config: NavigationConfig, q_LB0, r_L0, v_L0, h0_m: float | No
                     e.accel_bias_process_noise_m2_s5, e.covariance_period_s,
                     e.innovation_gate_sigma)
     assert _layout.C_GATE == C_SIZE - 1
-    q = [float(v) for v in q_LB0]
-    norm = math.sqrt(sum(v * v for v in q))
-    s = np.zeros(N_SIZE)
-    s[N_Q:N_Q + 4] = [v / norm for v in q]
-    s[N_R:N_R + 3] = r_L0
-    s[N_V:N_V + 3] = v_L0
-    s[N_H] = s[N_R + 2] if h0_m is None else h0_m
-    s[N_T] = s[N_T0] = t0_s
-    s[N_PH] = config.height_sigma0_m ** 2
-    s[N_PV:N_PV + 3] = config.velocity_sigma0_m_s ** 2
-    s[N_PG] = config.gradient_sigma0 ** 2
-    s[N_TFIX] = -math.inf
-    s[N_P:N_P + E_N * E_N] = initial_covariance(config.height_sigma0_m, config.velocity_sigma0_m_s,
-                                                e.attitude_sigma0_rad, e.accel_bias_sigma0_m_s2)
-    return c, s, np.zeros((3, B_SIZE))
+    return c
+
+
+_LAST_CONSTANTS: tuple = (None, None, None)
+
+
+def _constants_of(config: NavigationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Return the constants and the initial ESKF covariance of ``config``, once per object.
+
+    A ``NavigationConfig`` is frozen: the arrays of the last object asked for are kept while it
+    is asked for again (every case of a campaign), and read only (:func:`new_navigation` copies
+    them into the flight's arrays).
+    """
+    global _LAST_CONSTANTS
+    last = _LAST_CONSTANTS  # one read: another thread may replace it meanwhile
+    if last[0] is not config:
+        e = config.eskf
+        last = _LAST_CONSTANTS = (config, navigation_constants(config), initial_covariance(
+            config.height_sigma0_m, config.velocity_sigma0_m_s, e.attitude_sigma0_rad,
+            e.accel_bias_sigma0_m_s2))
+    return last[1], last[2]
 
 
 @flight_function
@@ -179,7 +204,7 @@ def dvdm_active(s, c):
     return s[N_CUTOFF] == 0.0 and s[N_T] - s[N_TFIX] <= c[C_MAX_AGE]
 
 
-@flight_function
+@flight_function(inline="always")
 def propagate(s, beams, c, ax, ay, az, bx, by, bz, dt):
     """Strapdown step (steps 1, 2, 7): IMU increments ``a`` [rad] and ``b`` [m/s] over ``dt``.
 

@@ -28,7 +28,7 @@ from .control import (
     drift_speed,
 )
 from .gains import GainSet
-from .gains_array import H_DRIFT_ATT, pack_gains
+from .gains_array import H_DRIFT_ATT, packed_gains
 from .guidance import (
     U_DT_IT,
     U_DT_TR,
@@ -128,10 +128,10 @@ def new_onboard(gains: GainSet, nav_config: NavigationConfig, q_LB0, r_L0, v_L0,
     o = np.zeros(O_SIZE)
     o[O_T] = t0_s
     return OnboardState(o, nc, ns, beams, new_upr(ip0, t0_s), np.zeros(K_SIZE), np.zeros(8),
-                        pack_gains(gains))
+                        packed_gains(gains).copy())
 
 
-@flight_function
+@flight_function(inline="always")
 def onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dtheta, dv, poll, beam, range_m,
                   velocity_m_s, valid, touch, dt, cmd):
     """Run one control cycle: commands into ``cmd`` (``M_*``).

@@ -3,7 +3,10 @@
 :func:`fly_arrays` flies one landing cycle by cycle: the sensor truth models
 (:mod:`dynamics.sensors`) read the true state, the onboard software
 (:func:`gnc.onboard.onboard_cycle`) turns their data into commands, and the plant
-(:mod:`dynamics.plant`, two RK4 steps of 5 ms per 10 ms cycle) moves the true state.
+(:mod:`dynamics.plant`, two RK4 steps of 5 ms per 10 ms cycle) moves the true state. The
+right-hand side that the IMU's increments take at the end of a cycle is the first stage of the
+next cycle's first RK4 step (all but the drives' and thrust's rates, which the new commands
+enter; anew when an LTE or the riser steps).
 
 * Under the parachute (ip < 8) the riser is attached (``u[RISER_ATTACHED] = 1``): the lander
   swings below the canopy, whose drag holds the descent; the accelerometers read what the riser
@@ -26,7 +29,7 @@ import numba
 import numpy as np
 
 from marsbrake.dynamics import layout
-from marsbrake.dynamics.plant import _rhs, _rk4_inplace
+from marsbrake.dynamics.plant import _drive_rates, _rhs, _rk4_inplace
 from marsbrake.dynamics.sensors import (
     I_RATE_LIM,
     dvdm_measure,
@@ -110,6 +113,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     xb[0] = x0
     xn = np.empty((1, nx))
     u = np.zeros((1, layout.NU))
+    ur, pr = u[0], p[0]  # the rows the plant reads (views: u's entries are set below)
     xdot, aux = np.empty(nx), np.zeros(10)
     k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
                                  np.empty(nx), np.empty(10))
@@ -125,7 +129,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
         x_sep[:] = xb[0]
     u[0, layout.RISER_ATTACHED] = 0.0 if separated else 1.0
     u_prev[:] = u[0]
-    _rhs(xb[0], u[0], p[0], c, xdot, aux)
+    _rhs(xb[0], ur, pr, c, xdot, aux)
     f_b[:] = aux[0:3]
     for i in range(3):
         dv_true[i] = f_b[i] * dt
@@ -197,12 +201,16 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
             jumped = jumped or u[0, j] != u_prev[j]
             u_prev[j] = u[0, j]
         if jumped:
-            _rhs(x, u[0], p[0], c, xdot, aux)
+            _rhs(x, ur, pr, c, xdot, aux)
             f_b[:] = aux[0:3]
+        # xdot is the right-hand side at x: under this cycle's input if it jumped, else under
+        # the last cycle's, which differs from this one's in the drives' and thrust's rates alone
+        k1[:] = xdot
+        _drive_rates(x, ur, pr, c, k1)
 
         y = xn[0]
         y[:] = x
-        _rk4_inplace(y, u[0], p[0], c, dt, PLANT_SUBSTEPS, k1, k2, k3, k4, z, aux_rk)
+        _rk4_inplace(y, ur, pr, c, dt, PLANT_SUBSTEPS, True, k1, k2, k3, k4, z, aux_rk)
         finite = True
         for i in range(nx):
             if not math.isfinite(y[i]):
@@ -212,7 +220,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
             out[R_STATUS], out[R_T] = STATUS_NONFINITE, t + dt
             out[R_X:R_X + nx] = y
             return
-        _rhs(y, u[0], p[0], c, xdot, aux)
+        _rhs(y, ur, pr, c, xdot, aux)
         for i in range(3):
             dth_true[i] = 0.5 * (x[10 + i] + y[10 + i]) * dt
             dv_true[i] = 0.5 * (f_b[i] + aux[i]) * dt

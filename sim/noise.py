@@ -56,14 +56,22 @@ class SensorNoise:
     def reserve(self, n_cycles: int) -> None:
         """Have the rows of the first ``n_cycles`` cycles (at most the time limit) drawn."""
         n = max(1, min(n_cycles, self.max_cycles))
-        more = n + 1 - len(self.imu)
-        if more > 0:
-            self.imu = np.concatenate([self.imu, self._imu_rng.standard_normal((more, 6))])
-        more = (n - 1) // self.poll_cycles + 1 - len(self.dvdm)
-        if more > 0:
-            self.dvdm = np.concatenate([self.dvdm, self._dvdm_rng.standard_normal((more, 2))])
+        self.imu = _appended(self.imu, self._imu_rng, n + 1 - len(self.imu))
+        self.dvdm = _appended(self.dvdm, self._dvdm_rng, (n - 1) // self.poll_cycles + 1
+                              - len(self.dvdm))
 
     @property
     def n_cycles(self) -> int:
         """Cycles covered by the rows drawn so far."""
         return min(len(self.imu) - 1, len(self.dvdm) * self.poll_cycles)
+
+
+def _appended(rows: np.ndarray, rng: np.random.Generator, more: int) -> np.ndarray:
+    """Return ``rows`` followed by ``more`` rows of standard normals drawn from ``rng``.
+
+    With no rows yet, the drawn rows themselves (not a copy).
+    """
+    if more <= 0:
+        return rows
+    new = rng.standard_normal((more, rows.shape[1]))
+    return new if len(rows) == 0 else np.concatenate([rows, new])

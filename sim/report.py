@@ -133,6 +133,21 @@ def tip_over_angle_deg(feet_B_m: np.ndarray) -> float:
     return min(angles)
 
 
+_TIP_OVER_DEG: dict[tuple, float] = {}
+
+
+def _tip_over_of(feet_B_m) -> float:
+    """[deg] :func:`tip_over_angle_deg`, computed once per set of feet (keyed by their bits)."""
+    feet = np.ascontiguousarray(feet_B_m, dtype=float)
+    key = (feet.shape, feet.tobytes())
+    angle = _TIP_OVER_DEG.get(key)
+    if angle is None:
+        if len(_TIP_OVER_DEG) >= 16:
+            _TIP_OVER_DEG.clear()
+        angle = _TIP_OVER_DEG[key] = tip_over_angle_deg(feet)
+    return angle
+
+
 def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
                 x_sep: np.ndarray | None, t: float, t_sep: float, t_contact: float,
                 t_stop: float, at_rest: bool, mode_times_s: dict[int, float],
@@ -164,7 +179,7 @@ def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
     normal = Terrain(scenario.ground_slope_rad, scenario.ground_slope_azimuth_rad).normal_L
     axis_L = np.array(dcm_from_quat(x_final[layout.Q_LB]))[:, 0]
     from_normal_deg = math.degrees(math.acos(min(1.0, max(-1.0, float(axis_L @ normal)))))
-    tipped = from_normal_deg > tip_over_angle_deg(feet_B_m)
+    tipped = from_normal_deg > _tip_over_of(feet_B_m)
     cause = cause or ("tipped-over" if tipped and not checks.cause else checks.cause)
     nan3 = (math.nan,) * 3
     m_sep = float(x_sep[layout.MASS]) if x_sep is not None else math.nan

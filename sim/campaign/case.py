@@ -17,7 +17,8 @@ Mapping of the dispersion quantities (``sim/data/dispersions.toml``):
 
 The gains, vehicle and sensors are the config's own objects (identity by content); the only
 cache is the compiled :class:`Plant` of a vehicle, keyed by the hash of the vehicle's canonical
-text, so that a vehicle file rewritten in place can never fly the old plant.
+text, so that a vehicle file rewritten in place can never fly the old plant (the text is hashed
+once per vehicle object: a frozen object's text cannot change).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from marsbrake import tomlio
 from marsbrake.dynamics import Plant, VehicleParams, layout
 from marsbrake.dynamics.sensors import SensorParams
 from marsbrake.gnc.gains import GainSet
-from marsbrake.gnc.gains_array import pack_gains
+from marsbrake.gnc.gains_array import packed_gains
 from marsbrake.gnc.guidance import engine_start_height
 
 from ..flight import Landing, fly
@@ -52,23 +53,34 @@ at touchdown is counted as DVDM-induced (the DVDM is what keeps h and V observab
 
 _PLANTS: dict[str, Plant] = {}
 _PLANTS_MAX = 4
+_LAST_PLANT: tuple = (None, None)
 
 
 def plant_of(vehicle: VehicleParams) -> Plant:
-    """Return the compiled plant of ``vehicle``, cached by the SHA-256 of its canonical text."""
+    """Return the compiled plant of ``vehicle``, cached by the SHA-256 of its canonical text.
+
+    The text is hashed once per vehicle object: a ``VehicleParams`` is frozen (numbers, strings
+    and tuples), so the object of the last call, asked for again (every case of a campaign asks
+    with its config's one object), has the same text and gets the same plant.
+    """
+    global _LAST_PLANT
+    last = _LAST_PLANT  # one read: another thread may replace it meanwhile
+    if last[0] is vehicle:
+        return last[1]
     key = hashlib.sha256(tomlio.canonical(vehicle).encode()).hexdigest()
     plant = _PLANTS.get(key)
     if plant is None:
         if len(_PLANTS) >= _PLANTS_MAX:
             _PLANTS.pop(next(iter(_PLANTS)))
         plant = _PLANTS[key] = Plant(vehicle)
+    _LAST_PLANT = (vehicle, plant)
     return plant
 
 
 def start_height_m(gains: GainSet, vertical_speed_m_s: float,
                    horizontal_speed_m_s: float = 0.0) -> float:
     """[m] start height: the engine-start forecast h_tr plus ``PARACHUTE_LEAD_S`` of descent."""
-    h_tr = engine_start_height(pack_gains(gains), vertical_speed_m_s, horizontal_speed_m_s)
+    h_tr = engine_start_height(packed_gains(gains), vertical_speed_m_s, horizontal_speed_m_s)
     return h_tr + PARACHUTE_LEAD_S * vertical_speed_m_s
 
 

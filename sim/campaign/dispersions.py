@@ -45,8 +45,9 @@ import json
 import math
 import os
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.special import ndtri
@@ -157,6 +158,30 @@ class Dispersion:
         return values[0] * unit
 
 
+class _SamplePlan(NamedTuple):
+    """Where each component of a :meth:`Dispersions.sample` comes from, by distribution.
+
+    ``*_at`` index the case's uniforms, ``*_to`` the components of the entries without a
+    direction (``at[i]``: where entry ``i`` starts in both).
+    """
+
+    n_uniforms: int
+    n_values: int
+    at: tuple[tuple[int, int], ...]
+    uniform_at: np.ndarray
+    uniform_to: np.ndarray
+    uniform_a: np.ndarray
+    uniform_span: np.ndarray
+    normal_at: np.ndarray
+    normal_to: np.ndarray
+    normal_a: np.ndarray
+    normal_scale: np.ndarray
+    constant_to: np.ndarray
+    constant_a: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
 @dataclass(frozen=True)
 class Dispersions:
     """The dispersion set of a campaign: one :class:`Dispersion` per quantity of QUANTITIES."""
@@ -165,15 +190,54 @@ class Dispersions:
     source: str = ""
 
     def sample(self, rng: np.random.Generator) -> dict[str, float | np.ndarray]:
-        """Draw one case: scalars as float, vectors as arrays (deterministic given ``rng``)."""
+        """Draw one case: scalars as float, vectors as arrays (deterministic given ``rng``).
+
+        Every quantity takes a fixed block of uniforms, whatever its distribution (common random
+        numbers), all drawn by one call (the same numbers as a call per block). The components
+        without a direction are mapped together, each by the operations of
+        :meth:`Dispersion.transform` on its own uniform, and clipped to their range: the same
+        doubles as a quantity at a time.
+        """
+        plan = self._plan
+        # random() may return 0.0: keep ndtri finite
+        u = np.clip(rng.random(plan.n_uniforms), 1e-300, None)
+        v = np.empty(plan.n_values)
+        v[plan.uniform_to] = plan.uniform_a + plan.uniform_span * u[plan.uniform_at]
+        v[plan.normal_to] = plan.normal_a + plan.normal_scale * ndtri(u[plan.normal_at])
+        v[plan.constant_to] = plan.constant_a
+        v = np.clip(v, plan.lo, plan.hi)  # the sign rule holds per sample
         out: dict[str, float | np.ndarray] = {}
-        for d in self.entries:
-            # a fixed block per quantity, whatever its distribution (common random numbers)
-            u = rng.random(d.size + _EXTRA)
-            u = np.clip(u, 1e-300, None)  # random() may return 0.0: keep ndtri finite
-            value = np.clip(d.transform(u), *RANGES[d.name])  # the sign rule holds per sample
-            out[d.name] = float(value[0]) if d.size == 1 else value
+        for d, (i, j) in zip(self.entries, plan.at):
+            if d.direction != "none":
+                out[d.name] = np.clip(d.transform(u[i:i + d.size + _EXTRA]), *RANGES[d.name])
+            else:
+                out[d.name] = float(v[j]) if d.size == 1 else v[j:j + d.size].copy()
         return out
+
+    @cached_property
+    def _plan(self) -> _SamplePlan:
+        groups: dict[str, list[list[float]]] = {k: [] for k in DISTRIBUTIONS}
+        at, lo, hi = [], [], []
+        i = j = 0
+        for d in self.entries:
+            at.append((i, j))
+            if d.direction == "none":
+                lo += [RANGES[d.name][0]] * d.size
+                hi += [RANGES[d.name][1]] * d.size
+                # the factor of transform(): b - a for "uniform", b / 3 for "normal"
+                factor = d.b - d.a if d.distribution == "uniform" else d.b / 3.0
+                groups[d.distribution] += [[i + k, j + k, d.a, factor] for k in range(d.size)]
+                j += d.size
+            i += d.size + _EXTRA
+
+        def column(name: str, c: int, dtype=float) -> np.ndarray:
+            return np.array([row[c] for row in groups[name]], dtype=dtype)
+
+        return _SamplePlan(
+            i, j, tuple(at), column("uniform", 0, int), column("uniform", 1, int),
+            column("uniform", 2), column("uniform", 3), column("normal", 0, int),
+            column("normal", 1, int), column("normal", 2), column("normal", 3),
+            column("constant", 1, int), column("constant", 2), np.array(lo), np.array(hi))
 
     def nominal(self) -> dict[str, float | np.ndarray]:
         """Return the means; a quantity with a random direction has a zero mean vector."""

@@ -142,7 +142,11 @@ def _run(capsys, argv: list[str]) -> tuple[int, list[str], str]:
     return code, err.strip().splitlines(), out
 
 
-@pytest.mark.parametrize("name", list(COMMANDS))
+SLOW = ("tune", "study", "compare")  # 10-17 s each: behind the slow marker (the suite's budget)
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
+                                  for n in COMMANDS])
 def test_a_full_disk_ends_the_command_in_one_line_and_a_rerun_works(name, disk, lenient,
                                                                      tmp_path, monkeypatch,
                                                                      capsys):
@@ -192,6 +196,7 @@ def test_a_campaign_cut_short_by_a_full_disk_resumes_to_the_uninterrupted_digest
     assert not [p for p in run.iterdir() if p.suffix == ".tmp"]
 
 
+@pytest.mark.slow
 def test_a_tune_cut_short_by_a_full_disk_resumes_from_its_history(disk, lenient, tmp_path,
                                                                     monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)

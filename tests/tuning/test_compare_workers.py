@@ -57,7 +57,7 @@ def _same(a, b) -> None:
             assert b[key] == value, key
 
 
-@pytest.mark.parametrize("how", ["file", "stdin"])
+@pytest.mark.parametrize("how", ["file", pytest.param("stdin", marks=pytest.mark.slow)])
 def test_compare_from_a_script_without_a_guard_runs_it_once(how, in_process, tmp_path):
     script = tmp_path / "compare_script.py"
     script.write_text(SCRIPT)
