@@ -23,7 +23,7 @@ from typing import Any
 __version__ = "0.3.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "PENDING"
+FLIGHT_SOURCE_SHA256 = "acec75ee429876236f46cd8389fd1b5c644c0968928ddf08c44e799477866b41"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m
