@@ -184,6 +184,17 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     aux[7], aux[8], aux[9] = tx, ty, tz
 
 
+@numba.njit(cache=True, error_model="numpy")
+def lte_mass_flow_kg_s(u, p, c):
+    """[kg/s] the stabilisation engines' propellant flow under input ``u``: the LTE term of
+    :func:`_rhs_core`'s mass rate, summed in its order (constant over a cycle, since an LTE has
+    no lag, so ``dt`` times it is what RK4 takes from the mass over the cycle)."""
+    lte_thrust = 0.0
+    for j in range(8):
+        lte_thrust += c[_F_LTE] * p[9 + j] * u[4 + j]
+    return lte_thrust / c[_VE_LTE]
+
+
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _drive_rates(x, u, p, c, xdot):
     """Write the entries of :func:`_rhs` that ``u[0:4]`` enters into ``xdot[14:18]``.

@@ -90,6 +90,7 @@ from .navigation_layout import (  # noqa: F401  (re-exported)
     C_MAX_SLOPE,
     C_RANGE_FRACTION,
     C_RANGE_NOISE,
+    C_IMU_HOLD_MAX,
     C_SIZE,
     C_VEL_NOISE,
     C_VPN,
@@ -102,6 +103,9 @@ from .navigation_layout import (  # noqa: F401  (re-exported)
     N_GATED,
     N_GRAD,
     N_H,
+    N_IMU_HELD,
+    N_IMU_HELD_RUN,
+    N_IMU_LOST,
     N_LAST,
     N_P,
     N_PG,
@@ -173,8 +177,8 @@ def navigation_constants(config: NavigationConfig) -> np.ndarray:
     c[C_FILTER:] = (config.filter_code, e.height_process_noise_m2_s,
                     e.velocity_process_noise_m2_s3, e.attitude_process_noise_rad2_s,
                     e.accel_bias_process_noise_m2_s5, e.covariance_period_s,
-                    e.innovation_gate_sigma)
-    assert _layout.C_GATE == C_SIZE - 1
+                    e.innovation_gate_sigma, config.imu_hold_max_s)
+    assert _layout.C_IMU_HOLD_MAX == C_SIZE - 1
     return c
 
 
@@ -208,14 +212,21 @@ def dvdm_active(s, c):
 def propagate(s, beams, c, ax, ay, az, bx, by, bz, dt):
     """Strapdown step (steps 1, 2, 7): IMU increments ``a`` [rad] and ``b`` [m/s] over ``dt``.
 
-    A non-finite increment is replaced by the last good one. The ESKF's accelerometer bias
+    A non-finite increment is replaced by the last good one, counted (``N_IMU_HELD``); a run of
+    held samples longer than ``imu_hold_max_s`` latches ``N_IMU_LOST`` (the flight loop then fails
+    the case with its own cause, ``imu-lost``). The ESKF's accelerometer bias
     estimate is subtracted (it stays zero with the scalar filter) and its covariance is brought
     up to date every ``covariance_period_s``.
     """
     if not math.isfinite(ax + ay + az + bx + by + bz):
+        s[N_IMU_HELD] += 1.0
+        s[N_IMU_HELD_RUN] += 1.0
+        if s[N_IMU_HELD_RUN] * dt > c[C_IMU_HOLD_MAX] * (1.0 + 1e-9):
+            s[N_IMU_LOST] = 1.0
         ax, ay, az = s[N_LAST] * dt, s[N_LAST + 1] * dt, s[N_LAST + 2] * dt
         bx, by, bz = s[N_LAST + 3] * dt, s[N_LAST + 4] * dt, s[N_LAST + 5] * dt
     else:
+        s[N_IMU_HELD_RUN] = 0.0
         s[N_LAST], s[N_LAST + 1], s[N_LAST + 2] = ax / dt, ay / dt, az / dt
         s[N_LAST + 3], s[N_LAST + 4], s[N_LAST + 5] = bx / dt, by / dt, bz / dt
     bx, by, bz = bx - s[N_BA] * dt, by - s[N_BA + 1] * dt, bz - s[N_BA + 2] * dt

@@ -98,6 +98,9 @@ class NavigationConfig:
     """[1/s] growth of the gradient variance between corrections (terrain is not a plane)."""
     max_slope_rad: float = positive()
     """[rad] a DVDM ground plane steeper than this is rejected."""
+    imu_hold_max_s: float = positive(range=(1.0e-3, 10.0))
+    """[s] longest run of non-finite IMU samples the strapdown flies on the last good one; a
+    longer run loses the IMU (the case fails with cause ``imu-lost``); 1 ms - 10 s."""
     scalar: ScalarFilterConfig
     """The paper's scalar filters (used when ``filter = "scalar"``)."""
     eskf: EskfConfig

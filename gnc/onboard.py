@@ -45,6 +45,7 @@ from .navigation import (
     N_CUTOFF,
     N_FIXES,
     N_GATED,
+    N_IMU_HELD,
     N_H,
     N_Q,
     N_REJECTED,
@@ -69,6 +70,7 @@ from .telemetry import (
     T_ER,
     T_FIXES,
     T_GATED,
+    T_IMU_HELD,
     T_H,
     T_IP,
     T_LTE_BITS,
@@ -223,3 +225,4 @@ def telemetry_row(o, ns, nc, us, ks, cmd, tm):
     tm[T_FIXES], tm[T_REJECTED], tm[T_SINGLE] = ns[N_FIXES], ns[N_REJECTED], ns[N_SINGLES]
     covariance_telemetry(ns, nc, tm[T_NAV_P:T_NAV_P + T_NAV_P_SIZE])
     tm[T_GATED] = ns[N_GATED]
+    tm[T_IMU_HELD] = ns[N_IMU_HELD]

@@ -24,17 +24,20 @@ COLUMNS = (
     "P_h_m2", "P_vx_m2_s2", "P_vy_m2_s2", "P_vz_m2_s2", "P_vxy_m2_s2", "P_vxz_m2_s2",
     "P_vyz_m2_s2", "P_att_x_rad2", "P_att_y_rad2", "P_att_z_rad2",
     "ba_x_nav_m_s2", "ba_y_nav_m_s2", "ba_z_nav_m_s2", "dvdm_gated",
+    # non-finite IMU samples the strapdown has flown on the last good one, appended
+    "imu_held",
 )
 (T_T, T_IP, T_H, T_VR, T_VX, T_VY, T_Q, T_W, T_DVDM, T_V_PR, T_DV, T_DT_TR, T_DT_IT, T_VN_PR,
  T_TILT_PR, T_ER, T_TCD, T_TCC1, T_TCC2, T_ENGINE_ON, T_SEPARATE, T_STOP, T_LTE_BITS, T_FIXES,
  T_REJECTED, T_SINGLE) = (0, 1, 2, 3, 4, 5, 6, 10, 13, 14, 15, 16, 17, 18, 20, 22, 25, 26, 27, 28,
                           29, 30, 31, 32, 33, 34)
-T_NAV_P, T_NAV_P_SIZE, T_GATED = 35, 13, 48
+T_NAV_P, T_NAV_P_SIZE, T_GATED, T_IMU_HELD = 35, 13, 48, 49
 """Filter columns: ``P_h``, velocity covariance (xx, yy, zz, xy, xz, yz), attitude variances,
 bias estimate (``T_NAV_P`` on, ``T_NAV_P_SIZE`` of them), then the gated beam measurements."""
 T_SIZE = len(COLUMNS)
 assert COLUMNS[T_SINGLE] == "dvdm_single" and COLUMNS[T_ER] == "Er_x_rad"
-assert COLUMNS[T_NAV_P] == "P_h_m2" and COLUMNS[T_GATED] == "dvdm_gated" == COLUMNS[-1]
+assert COLUMNS[T_NAV_P] == "P_h_m2" and COLUMNS[T_GATED] == "dvdm_gated"
+assert COLUMNS[T_IMU_HELD] == "imu_held" == COLUMNS[-1]
 
 
 class Telemetry:

@@ -35,6 +35,7 @@ from marsbrake.gnc.telemetry import T_SIZE, Telemetry
 from .campaign.faults import FaultDraw
 from .flight_kernel import (
     CAUSES,
+    R_LTE_FUEL_CONTACT,
     N_TRUTH,
     P_AFTER_S,
     P_DT,
@@ -293,7 +294,7 @@ def fly(scenario: Scenario, gains: GainSet | None = None, vehicle: VehicleParams
         float(r[R_MAX_DP]), CAUSES[int(r[R_CAUSE])], time.perf_counter() - wall0,
         float(k.x0[layout.MASS]), withdrawal_program=bool(state.c3[K_STARTED] != 0.0
                                                           and state.c3[K_OFF] == 0.0),
-        feet_B_m=k.feet)
+        feet_B_m=k.feet, lte_fuel_to_contact_kg=float(r[R_LTE_FUEL_CONTACT]))
     t_rows = (np.arange(1, len(rec_truth) + 1) * CONTROL_CYCLE_S
               - (float(r[R_T_SEP]) if separated else 0.0))
     return Landing(report, Telemetry(rec_tm if record else tm), t_rows,

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from marsbrake.dynamics import layout
-from marsbrake.dynamics.plant import _drive_rates, _rhs, _rk4_inplace
+from marsbrake.dynamics.plant import _drive_rates, _rhs, _rk4_inplace, lte_mass_flow_kg_s
 from marsbrake.dynamics.sensors import (
     I_RATE_LIM,
     dvdm_measure,
@@ -39,7 +39,7 @@ from marsbrake.dynamics.sensors import (
 )
 from marsbrake.gnc.gains_array import LAYOUT_ID
 from marsbrake.gnc.guidance import U_IP, U_MODE_T
-from marsbrake.gnc.navigation import N_H, N_V
+from marsbrake.gnc.navigation import N_H, N_IMU_LOST, N_V
 from marsbrake.gnc.onboard import (
     M_ENGINE_ON,
     M_LTE,
@@ -72,8 +72,11 @@ R_X_SEP = R_X + layout.NX
 R_X_CONTACT = R_X_SEP + layout.NX
 R_X_CONTACT_ROW = R_X_CONTACT + layout.NX
 """The true state at the start of the contact cycle: the time of the contact TMI row."""
-R_SIZE = R_X_CONTACT_ROW + layout.NX
-CAUSES = ("", "fuel-exhausted", "timeout")
+R_LTE_FUEL_CONTACT = R_X_CONTACT_ROW + layout.NX
+"""[kg] the stabilisation engines' propellant from separation to contact (the braking engine's is
+the rest of the mass lost over that time)."""
+R_SIZE = R_LTE_FUEL_CONTACT + 1
+CAUSES = ("", "fuel-exhausted", "timeout", "imu-lost")
 STATUS_OK, STATUS_NONFINITE, STATUS_STALE, STATUS_MORE_NOISE = 0, 1, 2, 3
 N_TRUTH = layout.NX + 4
 """Columns of a recorded truth row: the state, then the four chamber thrusts [N]."""
@@ -141,6 +144,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     t_contact = t_stop = math.nan
     rest_s, rested, done = 0.0, False, False
     n_flown, last_ip = 0, -1.0
+    lte_fuel_contact = 0.0
     mode_mass = out[R_MODE_MASS:R_MODE_MASS + 12]
     mode_mass[:] = math.nan
     for cycle in range(n_cycles):
@@ -176,6 +180,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
                 touch[2 * int(chatter[j, 0])] = 1.0
         onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
                       s_vel, s_valid, touch, dt, cmd)
+        if ns[N_IMU_LOST] != 0.0 and cause == 0:  # held past the navigation's limit
+            cause = 3
         if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
             last_ip = us[U_IP]
             for m in range(12):
@@ -196,6 +202,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
         u[0, 3] = 1.0 if on else 0.0
         for j in range(8):
             u[0, 4 + j] = cmd[M_LTE + j] if propellant_left else 0.0
+        if separated and math.isnan(t_contact):
+            lte_fuel_contact += lte_mass_flow_kg_s(ur, pr, c) * dt
         jumped = False  # an input that steps the force (an LTE, the riser): the IMU's trapezoid
         for j in range(4, layout.NU):  # starts from the force under the new input
             jumped = jumped or u[0, j] != u_prev[j]
@@ -264,6 +272,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, outages, chatter, o, ns, beams, nc, u
     out[R_X_SEP:R_X_SEP + nx] = x_sep
     out[R_X_CONTACT:R_X_CONTACT + nx] = x_contact
     out[R_X_CONTACT_ROW:R_X_CONTACT_ROW + nx] = x_contact_row
+    out[R_LTE_FUEL_CONTACT] = lte_fuel_contact
     out[R_MODE_T:R_MODE_T + 12] = us[U_MODE_T:U_MODE_T + 12]
     out[R_NAV], out[R_NAV + 1], out[R_NAV + 2], out[R_NAV + 3] = (
         ns[N_H], ns[N_V], ns[N_V + 1], ns[N_V + 2])

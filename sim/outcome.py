@@ -23,7 +23,7 @@ from marsbrake import tomlio
 LIMIT_CAUSES = ("hard-landing", "tip-over", "horizontal-speed", "fuel-budget", "withdrawal")
 # the simulator reports these; "exception: <type>: <message>" is set by the campaign runner
 FLIGHT_CAUSES = ("fuel-exhausted", "dvdm-induced", "non-finite", "timeout", "exception",
-                 "no-descent", "tipped-over")
+                 "no-descent", "tipped-over", "imu-lost")
 CAUSES = LIMIT_CAUSES + FLIGHT_CAUSES
 MODE_TIMES = ("t_ip6_s", "t_ip7_s", "t_ip8_s", "t_ip9_s", "t_ip10_s", "t_ip11_s")
 TOUCHDOWN_QUANTITIES = (

@@ -57,7 +57,13 @@ class TouchdownReport:
     warmup_fuel_kg: float
     """[kg] burnt before separation (the warm-up, ip = 7)."""
     fuel_from_separation_kg: float
-    """[kg] burnt from separation to touchdown (``fuel_kg`` is the sum of both)."""
+    """[kg] burnt from separation to the end of the flight, at rest on the legs (``fuel_kg`` is
+    the sum of both): the Stop, the tail-off and the stabilisation engines included."""
+    braking_fuel_to_contact_kg: float
+    """[kg] burnt by the braking engine from separation to the first foot contact: what the
+    fuel-optimal reference burns (NaN: no contact)."""
+    lte_fuel_to_contact_kg: float
+    """[kg] burnt by the stabilisation engines (LTE) from separation to the first foot contact."""
     fuel_by_mode_kg: dict[int, float]
     """[kg] burnt in each mode ip = 8..11 entered after separation."""
     withdrawal_judged: bool
@@ -103,6 +109,8 @@ class TouchdownReport:
             },
             "warmup_fuel_kg": self.warmup_fuel_kg,
             "fuel_from_separation_kg": self.fuel_from_separation_kg,
+            "braking_fuel_to_contact_kg": self.braking_fuel_to_contact_kg,
+            "lte_fuel_to_contact_kg": self.lte_fuel_to_contact_kg,
             "fuel_by_mode_kg": {str(k): v for k, v in self.fuel_by_mode_kg.items()},
             "withdrawal_judged": self.withdrawal_judged,
             "engine_stop_s": self.engine_stop_s,
@@ -153,7 +161,7 @@ def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
                 t_stop: float, at_rest: bool, mode_times_s: dict[int, float],
                 mode_mass_kg: dict[int, float], max_tilt: float, max_dp: float, cause: str,
                 wall: float, m0: float, *, withdrawal_program: bool,
-                feet_B_m: np.ndarray) -> TouchdownReport:
+                feet_B_m: np.ndarray, lte_fuel_to_contact_kg: float) -> TouchdownReport:
     """Judge a flown landing.
 
     ``x_contact`` is the true state at the first foot contact (NaN: none) and is what the limits
@@ -162,7 +170,9 @@ def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
     ``mode_times_s`` [s] times from the start of the flight, ``mode_mass_kg`` [kg] the true mass
     when each mode began, ``cause`` the flight cause or "", ``m0`` [kg] the initial mass,
     ``withdrawal_program`` whether the horizontal-speed program flew the withdrawal,
-    ``feet_B_m`` the (4, 3) feet (tip-over).
+    ``feet_B_m`` the (4, 3) feet (tip-over), ``lte_fuel_to_contact_kg`` [kg] the stabilisation
+    engines' propellant from separation to contact (the braking engine's is the rest of the mass
+    lost over that time).
     """
     v = x_contact[layout.V_L]
     tilt = _tilt_deg(x_contact)
@@ -195,5 +205,7 @@ def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
         modes, checks, wall,
         tuple(map(float, x_sep[layout.R_L])) if x_sep is not None else nan3,
         tuple(map(float, x_sep[layout.V_L])) if x_sep is not None else nan3,
-        m_sep, t_sep, m0 - m_sep, m_sep - float(x_final[layout.MASS]), by_mode, judged,
+        m_sep, t_sep, m0 - m_sep, m_sep - float(x_final[layout.MASS]),
+        m_sep - float(x_contact[layout.MASS]) - lte_fuel_to_contact_kg, lte_fuel_to_contact_kg,
+        by_mode, judged,
         t_stop - t_contact, _tilt_deg(x_final), at_rest)

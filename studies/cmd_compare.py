@@ -110,6 +110,7 @@ def _num(x, fmt: str) -> str:
 
 def format_result(res: CompareResult) -> str:
     """Return the rows and the summary as text."""
+    # heur: the braking engine's fuel from separation to contact, as the optimum's
     lines = [f"{'gains':<10} {'state':<36} {'h0 [m]':>7} {'heur [kg]':>9} {'opt [kg]':>9} "
              f"{'bound':>8} {'ratio':>6} {'t heur':>6} {'t opt':>6} {'g loss':>6}  status"]
     for r in res.rows:
@@ -117,7 +118,7 @@ def format_result(res: CompareResult) -> str:
         state = f"{r['grid']} {r['grid_vertical_m_s']:g}/{r['grid_drift_m_s']:g} m/s{h}"
         lines.append(
             f"{r['gains']:<10} {state:<36} {_num(r.get('h0_m'), '7.1f')} "
-            f"{_num(r.get('heuristic_fuel_kg'), '9.2f')} {_num(r['optimal_fuel_kg'], '9.2f')} "
+            f"{_num(r.get('heuristic_braking_fuel_to_contact_kg'), '9.2f')} {_num(r['optimal_fuel_kg'], '9.2f')} "
             f"{_num(r['bound_fuel_kg'], '8.2f')} {_num(r['ratio'], '6.3f')} "
             f"{_num(r.get('heuristic_time_s'), '6.1f')} {_num(r['optimal_time_s'], '6.1f')} "
             f"{_num(r['gravity_loss_kg'], '6.1f')}  {r['status']}"
@@ -129,7 +130,8 @@ def format_result(res: CompareResult) -> str:
                      f"{d['grid_drift_m_s']:g} m/s{h}: {d['n_solved']}/{d['n']} solved, ratio "
                      f"mean {_num(d['ratio_mean'], '.3f')}, p99 {_num(d['ratio_p99'], '.3f')}")
     for name, s in res.summary.items():
-        lines.append(f"gains {name}: ratio median {_num(s['median_ratio'], '.3f')}, min "
+        lines.append(f"gains {name}: ratio (braking fuel to contact / optimum) median "
+                     f"{_num(s['median_ratio'], '.3f')} (to rest {_num(s['median_ratio_to_rest'], '.3f')}), min "
                      f"{_num(s['min_ratio'], '.3f')}, max {_num(s['max_ratio'], '.3f')} "
                      f"({s['n_solved']}/{s['n']} states solved)"
                      + "".join(f"; median {g} {m:.3f}"

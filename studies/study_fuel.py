@@ -26,11 +26,12 @@ from marsbrake.tuning.compare import MODES, CompareResult, run_compare
 from marsbrake.tuning.compare_grid import load_grid
 
 COLUMNS = ("gains", "grid", "grid_vertical_m_s", "grid_drift_m_s", "grid_height_m", "vr0_m_s",
-           "vn0_m_s", "h0_m", "heuristic_fuel_kg", "warmup_fuel_kg", "optimal_fuel_kg",
-           "bound_fuel_kg", "ratio", "heuristic_time_s", "optimal_time_s", "gravity_loss_kg",
+           "vn0_m_s", "h0_m", "heuristic_braking_fuel_to_contact_kg", "heuristic_lte_fuel_to_contact_kg",
+           "heuristic_fuel_to_rest_kg", "warmup_fuel_kg", "optimal_fuel_kg", "bound_fuel_kg",
+           "ratio", "ratio_to_rest", "heuristic_time_s", "optimal_time_s", "gravity_loss_kg",
            *(f"fuel_ip{ip}_kg" for ip in MODES), "heuristic_landed", "status", "reason")
-SUMMARY_COLUMNS = ("gains", "n", "n_solved", "median_ratio", "min_ratio", "max_ratio",
-                   "median_ratio_by_grid")
+SUMMARY_COLUMNS = ("gains", "n", "n_solved", "median_ratio", "median_ratio_to_rest", "min_ratio",
+                   "max_ratio", "median_ratio_by_grid")
 
 
 def _flat(row: dict[str, Any]) -> dict[str, Any]:
@@ -68,6 +69,10 @@ def table_csv(res: CompareResult) -> str:
 def table_md(res: CompareResult) -> str:
     """Return the rows and the per-set summary as Markdown tables."""
     lines = [f"# Heuristic against optimum from the same separation (grid {res.grid})", "",
+             "`ratio`: the heuristic's braking-engine fuel from separation to the first foot "
+             "contact over the optimum's (which burns that engine alone and ends at contact); "
+             "`ratio_to_rest`: its fuel to rest on the legs (Stop, tail-off and the stabilisation "
+             "engines included) over the same optimum.", "",
              "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(_cell(v) for v in _flat(r).values()) + " |" for r in res.rows]
     lines += ["", "| " + " | ".join(SUMMARY_COLUMNS) + " |", "|" + "---|" * len(SUMMARY_COLUMNS)]
@@ -90,7 +95,7 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
     figures.mkdir(parents=True, exist_ok=True)
     from marsbrake.tuning.compare_plots import plot_phases, plot_ratio_map
 
-    title = f"grid {res.grid}: heuristic / optimum from its separation"
+    title = f"grid {res.grid}: braking fuel to contact, heuristic / optimum from its separation"
     for name, plot in (("fuel_ratio.png", plot_ratio_map), ("fuel_phases.png", plot_phases)):
         path = figures / name
         plot(res.rows, path if res.complete else partial_path(path), title)

@@ -98,7 +98,10 @@ def _heuristic(r: TouchdownReport) -> dict[str, Any]:
     return {
         "vr0_m_s": -v[2], "vn0_m_s": math.hypot(v[0], v[1]), "h0_m": r.separation_r_L_m[2],
         "separation_mass_kg": r.separation_mass_kg,
-        "heuristic_fuel_kg": r.fuel_from_separation_kg, "warmup_fuel_kg": r.warmup_fuel_kg,
+        "heuristic_fuel_to_rest_kg": r.fuel_from_separation_kg,
+        "heuristic_braking_fuel_to_contact_kg": r.braking_fuel_to_contact_kg,
+        "heuristic_lte_fuel_to_contact_kg": r.lte_fuel_to_contact_kg,
+        "warmup_fuel_kg": r.warmup_fuel_kg,
         "heuristic_landed": r.success, "heuristic_cause": r.cause,
         "withdrawal_judged": r.withdrawal_judged,
         "fuel_by_mode_kg": {str(ip): r.fuel_by_mode_kg.get(ip, 0.0) for ip in MODES},
@@ -107,6 +110,7 @@ def _heuristic(r: TouchdownReport) -> dict[str, Any]:
 
 
 NULL_OPTIMUM = dict.fromkeys(("optimal_fuel_kg", "bound_fuel_kg", "upper_fuel_kg", "ratio",
+                              "ratio_to_rest",
                               "optimal_time_s", "gravity_loss_kg", "ipopt_iterations"))
 
 
@@ -142,7 +146,9 @@ def run_task(task: Task, vehicle: VehicleParams | None = None, nodes: int = NODE
         status="optimal", reason="", optimal_fuel_kg=ref.fuel_kg,
         bound_fuel_kg=ref.extra["bound"]["lower_fuel_kg"],
         upper_fuel_kg=ref.extra["bound"]["upper_fuel_kg"],
-        ratio=r.fuel_from_separation_kg / ref.fuel_kg, optimal_time_s=ref.tf_s,
+        # like for like: the optimum burns the braking engine alone, from separation to contact
+        ratio=r.braking_fuel_to_contact_kg / ref.fuel_kg,
+        ratio_to_rest=r.fuel_from_separation_kg / ref.fuel_kg, optimal_time_s=ref.tf_s,
         # the fuel the longer flight spends holding the weight: m g dt / v_e
         gravity_loss_kg=r.separation_mass_kg * dv.gravity_m_s2 * dt / dv.exhaust_velocity_m_s,
         ipopt_iterations=ref.iterations)
@@ -174,7 +180,11 @@ class CompareResult:
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Median (over all states and per grid), min and max ratio per set, rows with an optimum."""
+    """Median (over all states and per grid), min and max ratio per set, rows with an optimum.
+
+    The ratio is the heuristic's braking-engine fuel from separation to contact over the
+    optimum's; ``median_ratio_to_rest`` divides the fuel to rest (Stop, tail-off, LTE included).
+    """
     out: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(r["gains"] for r in rows):
         mine = [r for r in rows if r["gains"] == name]
@@ -184,14 +194,16 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         out[name] = {
             "n": len(mine), "n_solved": len(ok),
             "median_ratio": float(np.median(ratios)) if ok else None,
+            "median_ratio_to_rest": (float(np.median([r["ratio_to_rest"] for r in ok]))
+                                     if ok else None),
             # the parachute grid alone is issue 12's baseline: separation where the forecast puts it
             "median_ratio_by_grid": {g: float(np.median([r["ratio"] for r in ok if r["grid"] == g]))
                                      for g in dict.fromkeys(r["grid"] for r in ok)},
             "min_ratio": float(ratios.min()) if ok else None,
             "max_ratio": float(ratios.max()) if ok else None,
             "worst": None if worst is None else {k: worst[k] for k in (
-                "grid_vertical_m_s", "grid_drift_m_s", "grid_height_m", "heuristic_fuel_kg",
-                "optimal_fuel_kg")},
+                "grid_vertical_m_s", "grid_drift_m_s", "grid_height_m",
+                "heuristic_braking_fuel_to_contact_kg", "optimal_fuel_kg")},
         }
     return out
 

@@ -54,7 +54,7 @@ HUBER_DELTA = 0.05
 EXCESSES = ("vertical_speed", "horizontal_speed", "tilt", "fuel", "withdrawal", "max_tilt",
             "flight")
 _NO_TOUCHDOWN = ("non-finite", "timeout", "fuel-exhausted", "tipped-over", "no-descent",
-                 "exception")
+                 "exception", "imu-lost")
 
 
 def case_excess(o: CaseOutcome, limits: TouchdownLimits, max_tilt_deg: float = MAX_TILT_DEG,

@@ -175,7 +175,8 @@ def fly_case(config: CampaignConfig, case_id: int) -> CaseOutcome:
 
 
 def _judge(config, case_id, r, faults, navigation_error) -> CaseOutcome:
-    flight_cause = r.cause if r.cause in ("fuel-exhausted", "timeout", "tipped-over") else ""
+    flight_cause = r.cause if r.cause in ("fuel-exhausted", "timeout", "tipped-over",
+                                          "imu-lost") else ""
     v_err, h_err, att_err = navigation_error
     provisional = make_outcome(
         case_id, config.limits, vertical_speed_m_s=r.vertical_speed_m_s,

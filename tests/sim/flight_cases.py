@@ -66,6 +66,11 @@ def _imu_dropout(k) -> None:
     k.noise.imu[300:320] = np.nan
 
 
+def _imu_lost(k) -> None:
+    """Non-finite IMU samples for 0.6 s, beyond the navigation's 0.5 s hold: the IMU is lost."""
+    k.noise.imu[300:360] = np.nan
+
+
 def _dvdm_outlier(k) -> None:
     """A Doppler velocity 20 m/s off on one poll: the ESKF's innovation gate rejects it."""
     k.noise.dvdm[30, 1] = 400.0
@@ -193,6 +198,7 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
         "slope-steeper-than-navigation-accepts": lambda: _flight(
             slope, nav=dataclasses.replace(NAV, max_slope_rad=math.radians(3.0))),
         "imu-dropout": lambda: _flight(sep, edit=_imu_dropout),
+        "imu-lost": lambda: _flight(sep, edit=_imu_lost),
         "dvdm-garbage": lambda: _flight(sep, edit=_dvdm_garbage),
         "touch-sensor-stop-before-contact": lambda: _flight(low, sensors=early_touch),
         "touch-chatter-stop": lambda: _flight(sep, faults=chatter),

@@ -26,7 +26,8 @@ EXPECTED = {
     "exit_ok": 0, "exit_bad_input": 2, "exit_no_solution": 3,
     # the quick grid: the four corners of the envelope (tuning/data/compare_grids.toml)
     "quick_states": 4,
-    # a row's ratio is its own heuristic fuel over its own optimal fuel (tuning/compare.py), the
+    # a row's ratio is its own heuristic's braking fuel to contact over its own optimal fuel
+    # (tuning/compare.py; ratio_to_rest its fuel to rest over the same), the
     # median that of its rows' ratios, the gravity loss m0 g (t_heuristic - t_optimal) / v_e:
     # recomputed to the last bits of a division
     "recompute_rel": 1e-12,
@@ -52,8 +53,10 @@ EXPECTED = {
     # 65 m/s at 15 m: braking needs 65^2 / (2 (16000/1500 - 3.711)) > 259 m (the convex
     # problem's own reason)
     "infeasible_height_m": 15.0,
-    "row_keys": {"gains", "vr0_m_s", "vn0_m_s", "h0_m", "heuristic_fuel_kg", "warmup_fuel_kg",
-                 "optimal_fuel_kg", "bound_fuel_kg", "ratio", "heuristic_landed",
+    "row_keys": {"gains", "vr0_m_s", "vn0_m_s", "h0_m", "heuristic_fuel_to_rest_kg",
+                 "heuristic_braking_fuel_to_contact_kg", "heuristic_lte_fuel_to_contact_kg",
+                 "warmup_fuel_kg", "optimal_fuel_kg", "bound_fuel_kg", "ratio", "ratio_to_rest",
+                 "heuristic_landed",
                  "fuel_by_mode_kg", "heuristic_time_s", "optimal_time_s", "gravity_loss_kg",
                  "status", "reason"},
     "modes": {"9", "10", "11"},
@@ -79,17 +82,23 @@ def check_row(r):
     assert EXPECTED["row_keys"] <= set(r)
     assert EXPECTED["modes"] <= set(r["fuel_by_mode_kg"])
     assert r["status"] == "optimal" and r["heuristic_landed"]
-    assert r["ratio"] == pytest.approx(r["heuristic_fuel_kg"] / r["optimal_fuel_kg"], rel=rel)
+    assert r["ratio"] == pytest.approx(
+        r["heuristic_braking_fuel_to_contact_kg"] / r["optimal_fuel_kg"], rel=rel)
+    assert r["ratio_to_rest"] == pytest.approx(
+        r["heuristic_fuel_to_rest_kg"] / r["optimal_fuel_kg"], rel=rel)
+    # what the flight burns after contact and the LTE's share come on top of the braking fuel
+    assert (r["heuristic_braking_fuel_to_contact_kg"] + r["heuristic_lte_fuel_to_contact_kg"]
+            < r["heuristic_fuel_to_rest_kg"])
     assert r["bound_fuel_kg"] <= r["optimal_fuel_kg"] <= r["upper_fuel_kg"]
-    assert r["optimal_fuel_kg"] < r["heuristic_fuel_kg"]
+    assert r["optimal_fuel_kg"] < r["heuristic_braking_fuel_to_contact_kg"]
     dv = DescentVehicle.from_params(load_vehicle())
     h0 = r["h0_m"] - compare.contact_height_m(load_vehicle())
     v_cpc = load_gains(r["gains"]).vertical.v_cpc_m_s
     dv_min = math.sqrt(r["vr0_m_s"] ** 2 + r["vn0_m_s"] ** 2 + 2 * dv.gravity_m_s2 * h0) - v_cpc
     tsiolkovsky = r["separation_mass_kg"] * -math.expm1(-dv_min / dv.exhaust_velocity_m_s)
     assert r["optimal_fuel_kg"] >= tsiolkovsky
-    # the fuel by mode adds up to the fuel from separation; the gravity loss is its formula
-    assert sum(r["fuel_by_mode_kg"].values()) == pytest.approx(r["heuristic_fuel_kg"], rel=rel)
+    # the fuel by mode adds up to the fuel from separation to rest; the gravity loss is its formula
+    assert sum(r["fuel_by_mode_kg"].values()) == pytest.approx(r["heuristic_fuel_to_rest_kg"], rel=rel)
     assert r["gravity_loss_kg"] == pytest.approx(
         r["separation_mass_kg"] * dv.gravity_m_s2 * (r["heuristic_time_s"] - r["optimal_time_s"])
         / dv.exhaust_velocity_m_s, rel=rel)
@@ -158,7 +167,7 @@ def test_optimum_starts_from_the_heuristics_own_separation_state(monkeypatch):
         load_vehicle()).wet_mass_kg)
     v = r.separation_v_L_m_s
     assert (row["h0_m"], row["vr0_m_s"], row["vn0_m_s"]) == (z, -v[2], math.hypot(v[0], v[1]))
-    assert (row["separation_mass_kg"], row["heuristic_fuel_kg"]) == (
+    assert (row["separation_mass_kg"], row["heuristic_fuel_to_rest_kg"]) == (
         r.separation_mass_kg, r.fuel_from_separation_kg)
 
 
@@ -318,7 +327,7 @@ def test_fuel_study_writes_its_files(tmp_path):
     assert len(states) == len(rows)
     for t, r in zip(states, rows):
         assert (t["gains"], t["grid"]) == (r["gains"], r["grid"])
-        for key in ("vr0_m_s", "h0_m", "heuristic_fuel_kg", "optimal_fuel_kg", "bound_fuel_kg",
+        for key in ("vr0_m_s", "h0_m", "heuristic_fuel_to_rest_kg", "optimal_fuel_kg", "bound_fuel_kg",
                     "ratio"):
             assert float(t[key]) == r[key], key  # the full-precision number of the JSON row
         for ip in compare.MODES:

@@ -22,8 +22,11 @@ from marsbrake.tuning.compare_grid import load_grid
 
 EXPECTED = {
     # measured (paper gains, the quick grid's four corners, one process and two workers alike):
-    # heuristic fuel over the optimum's from the same separation state
-    "ratios": (1.3980668081595922, 1.3609831559126695, 1.2470498148181128, 1.2330543973622434),
+    # the braking engine's fuel to contact over the optimum's from the same separation state
+    # (0.3.1), and the fuel to rest over the same (the ratio of 0.3.0, unchanged to the bit)
+    "ratios": (1.3890696601293937, 1.3549855255644392, 1.2416762127410084, 1.229435478855462),
+    "ratios_to_rest": (1.3980668081595922, 1.3609831559126695, 1.2470498148181128,
+                       1.2330543973622434),
     "rel": 1e-6,
     "same_rel": 1e-10,  # two workers against one process
     "timeout_s": 300,
@@ -72,6 +75,8 @@ def test_compare_from_a_script_without_a_guard_runs_it_once(how, in_process, tmp
     (line,) = proc.stdout.splitlines()
     rows = json.loads(line)
     assert [r["ratio"] for r in rows] == pytest.approx(EXPECTED["ratios"], rel=EXPECTED["rel"])
+    assert [r["ratio_to_rest"] for r in rows] == pytest.approx(EXPECTED["ratios_to_rest"],
+                                                               rel=EXPECTED["rel"])
     assert len(rows) == len(in_process)
     for mine, theirs in zip(in_process, rows):
         _same(mine, theirs)

@@ -1,0 +1,65 @@
+"""Fuel from separation to contact, the braking engine and the stabilisation engines apart.
+
+Expected values and their sources:
+
+* The braking engine's propellant to contact is the integral of its thrust over the exhaust
+  velocity, m_dot = P / v_e (Tsiolkovsky's mass rate, paper sec. 2): an independent second
+  computation from the recorded chamber thrusts (trapezoid over the 10 ms cycles) agrees with the
+  kernel's mass balance to the trapezoid's error, below 1e-6 relative.
+* The stabilisation engines have no lag: each on LTE burns F_LTE / v_e,LTE for the whole cycle, so
+  the count of engines on in the TMI's ``lte_bits`` column times F_LTE dt / v_e,LTE is their
+  propellant to contact, to rounding (1e-9 relative).
+* The two add up to the mass lost from separation to contact (conservation of mass, 1e-9 kg), and
+  the fuel to rest exceeds the braking fuel to contact by the Stop, the tail-off and the LTE: the
+  0.09-0.19 kg of LTE fuel that issue 24 measured (fuel to rest less than 1 % above).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from marsbrake.dynamics import load_vehicle
+from marsbrake.gnc.telemetry import T_LTE_BITS
+from marsbrake.sim.flight import CONTROL_CYCLE_S, fly
+from marsbrake.sim.scenario import load_scenario
+
+LTE_FUEL_KG = (0.09, 0.19)
+"""[kg] the stabilisation engines' fuel to contact in the paper scenarios (issue 24)."""
+REL_TRAPEZOID = 1e-6
+REL_ROUNDING = 1e-9
+
+
+@pytest.fixture(scope="module")
+def landing():
+    return fly(load_scenario("paper-worst"), record=True)
+
+
+def test_braking_fuel_is_the_integral_of_the_thrust(landing):
+    r, vehicle = landing.report, load_vehicle()
+    t = landing.t_s
+    flown = (t >= -1e-9) & (t <= r.flight_time_s + 1e-9)  # from separation to the contact row
+    thrust_N = landing.chamber_thrust_N.sum(axis=1)[flown]
+    integral_kg = np.trapezoid(thrust_N, t[flown]) / vehicle.exhaust_velocity_m_s
+    assert r.braking_fuel_to_contact_kg == pytest.approx(integral_kg, rel=REL_TRAPEZOID)
+
+
+def test_lte_fuel_is_engines_on_times_their_flow(landing):
+    r, vehicle = landing.report, load_vehicle()
+    t = landing.t_s
+    after = (t > 0.5 * CONTROL_CYCLE_S) & (t <= r.flight_time_s + 1e-9)  # steps after separation
+    bits = landing.telemetry.array()[:, T_LTE_BITS].astype(int)[after]
+    engines_on = sum(bin(b).count("1") for b in bits)
+    expected_kg = (engines_on * vehicle.lte.thrust_N * CONTROL_CYCLE_S
+                   / vehicle.lte_exhaust_velocity_m_s)
+    assert r.lte_fuel_to_contact_kg == pytest.approx(expected_kg, rel=REL_ROUNDING)
+    assert LTE_FUEL_KG[0] <= r.lte_fuel_to_contact_kg <= LTE_FUEL_KG[1]
+
+
+def test_the_two_make_the_mass_lost_to_contact(landing):
+    r = landing.report
+    lost_kg = r.separation_mass_kg - landing.x_contact[13]
+    assert r.braking_fuel_to_contact_kg + r.lte_fuel_to_contact_kg == pytest.approx(
+        lost_kg, abs=1e-9)
+    tail_kg = r.fuel_from_separation_kg - r.braking_fuel_to_contact_kg
+    assert r.lte_fuel_to_contact_kg < tail_kg < 0.01 * r.fuel_from_separation_kg
