@@ -20,10 +20,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.3.1"
+__version__ = "0.3.2"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "08ec10b49d26c0a3adaa51952e09f1feb19b1959f69dad9a8b53f7529ab7fb97"
+FLIGHT_SOURCE_SHA256 = "52a81c0e39781883acf156c73966f22e9f24a07676e727b0fc2f9eb0503a3380"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m
