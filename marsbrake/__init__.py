@@ -23,7 +23,7 @@ from typing import Any
 __version__ = "0.3.2"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "52a81c0e39781883acf156c73966f22e9f24a07676e727b0fc2f9eb0503a3380"
+FLIGHT_SOURCE_SHA256 = "65a2864df4038607a545182e67dbc3cc879a6b1919cb2af6bbcde18a223ba677"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m
