@@ -41,6 +41,44 @@ EPILOG = ("exit codes: 0 done, 1 a check failed, 2 bad input, 3 no solution, "
           "4 interrupted (cluster lost; resume the run directory)")
 
 
+class _Exit(Exception):
+    """Raised by an action that has done the whole command (``--version``): exit ``code``."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+def version_text() -> str:
+    """Return what ``marsbrake --version`` prints: the version and the flight-software digest.
+
+    Two lines, ``marsbrake VERSION`` and ``flight software VERSION:SHA256``
+    (:func:`marsbrake.sim.code_digest.code_digest`, the digest every campaign's identity
+    carries); the second ends with ``(sources changed since VERSION)`` when the sources no
+    longer hash to the digest the version recorded (:data:`marsbrake.FLIGHT_SOURCE_SHA256`).
+    """
+    import marsbrake
+    from marsbrake.sim.code_digest import code_digest
+
+    digest = code_digest()
+    moved = digest.partition(":")[2] != marsbrake.FLIGHT_SOURCE_SHA256
+    note = f" (sources changed since {marsbrake.__version__})" if moved else ""
+    return f"marsbrake {marsbrake.__version__}\nflight software {digest}{note}"
+
+
+class _ShowVersion(argparse.Action):
+    """``--version``: print :func:`version_text` on standard output, exit 0."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="print the version and the flight-software digest, then exit"):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0,
+                         help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: D102
+        print(version_text())
+        raise _Exit(0)
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (exit 2 through :func:`main`)."""
 
@@ -55,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Workbench for the active-braking phase of a Mars soft landing.",
         epilog=EPILOG,
     )
+    parser.add_argument("--version", action=_ShowVersion)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(module_name)
@@ -96,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return int(args._run(args))
+    except _Exit as exc:
+        return exc.code
     except (ConfigError, UsageError) as exc:
         print(f"{prefix}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT

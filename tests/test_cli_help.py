@@ -1,10 +1,22 @@
-"""The console script: --help lists the subcommands."""
+"""The console script: --help lists the subcommands; --version prints the version and digest.
+
+Known values: ``marsbrake.__version__`` (the version, ``pyproject.toml`` reads it) and
+``marsbrake.sim.code_digest.code_digest()`` (docs/design.md, "Evidence": ``VERSION:SHA256``).
+"""
 
 import re
 import subprocess
 import sys
 
-from marsbrake.studies.cli import COMMANDS
+import marsbrake
+from marsbrake.sim.code_digest import code_digest
+from marsbrake.studies.cli import COMMANDS, main
+
+KNOWN = {
+    "version": marsbrake.__version__,
+    "digest": code_digest(),
+    "digest form": r"^\d+\.\d+\.\d+:[0-9a-f]{64}$",
+}
 
 
 def test_help_lists_subcommands():
@@ -49,3 +61,23 @@ def test_slow_tests_exist_for_pytest_m_slow():
                          text=True)
     assert out.returncode == 0, out.stdout[-500:]
     assert "2 tests collected" in out.stdout or "2/" in out.stdout, out.stdout[-500:]
+
+
+def test_version_prints_the_version_and_the_flight_software_digest(capsys):
+    assert main(["--version"]) == 0
+    out, err = capsys.readouterr()
+    lines = out.splitlines()
+    assert len(lines) == 2 and err == ""
+    assert lines[0] == f"marsbrake {KNOWN['version']}"
+    words = lines[1].split()
+    assert words[:2] == ["flight", "software"]
+    assert words[2] == KNOWN["digest"]
+    assert re.match(KNOWN["digest form"], words[2])
+    assert words[2].split(":")[0] == KNOWN["version"]
+    moved = words[2].split(":")[1] != marsbrake.FLIGHT_SOURCE_SHA256
+    assert ("sources changed" in lines[1]) == moved
+
+
+def test_version_ends_the_command_before_a_subcommand_runs(capsys):
+    assert main(["--version", "montecarlo", "--n", "ten"]) == 0
+    assert capsys.readouterr().out.startswith("marsbrake ")
