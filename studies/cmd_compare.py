@@ -10,6 +10,7 @@ from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, gains_dir, load_gains
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import EXIT_NO_SOLUTION, UsageError
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.compare import DISPERSED_SEED, CompareResult, run_compare
@@ -166,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
     n = len(grid.states())
     print(f"grid {grid.name}: {n} states x {len(gain_sets)} gain sets "
           f"({', '.join(gain_sets)}), {args.dispersed} dispersed cases per state")
+    note_first_compile()
     res = run_compare(grid, gain_sets, dispersed=args.dispersed, seed=args.seed,
                       workers=args.workers)
     print(format_result(res))

@@ -38,6 +38,7 @@ from marsbrake.sim.campaign.run import (
 from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import atomic_write_text
 
@@ -215,6 +216,8 @@ def run(args: argparse.Namespace) -> int:
         timeout = CLUSTER_TIMEOUT_S if args.cluster_timeout is None else args.cluster_timeout
         if args.scheduler is not None:
             quiet_dask()
+        elif config.case_model == "closed-loop":  # a cluster's workers compile elsewhere
+            note_first_compile()
         try:
             result = run_campaign(config, case_function(config.case_model),
                                   workers=args.workers, scheduler=args.scheduler,

@@ -13,6 +13,7 @@ from marsbrake.sim.report import NonFiniteStateError
 from marsbrake.sim.scenario import SCENARIO_DIR, load_scenario
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
 from marsbrake.tomlio import atomic_write_text
 
@@ -88,6 +89,7 @@ def _replay(run_dir: str, case_id: str):
     if replay.config.case_model != "closed-loop":
         raise UsageError(f"--replay {run_dir}: a {replay.config.case_model} campaign; only "
                          "closed-loop campaigns are re-flown in closed loop")
+    note_first_compile()
     result, faults, scenario = fly_case_result(replay.config, cid)
     if faults.names:
         print(f"faults: {faults.as_record()}")
@@ -103,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             scenario = load_scenario(args.scenario)
             gains = load_gains(args.gains)
+            note_first_compile()
             result = fly(scenario, gains)
     except NonFiniteStateError as exc:
         print(f"marsbrake simulate: error: {exc}", file=sys.stderr)

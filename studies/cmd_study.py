@@ -25,6 +25,7 @@ from pathlib import Path
 from marsbrake.sim.campaign.executors import default_workers
 from marsbrake.studies import checks, study_kit
 from marsbrake.studies.cmd_montecarlo import WORKERS_MAX
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
 
 # study name -> module exposing run(out_dir: Path, quick: bool, workers: int) -> int
@@ -105,6 +106,7 @@ def _signature(path: Path) -> tuple[int, int, int] | None:
 def run(args: argparse.Namespace) -> int:
     """Run the study (or every study) and return its (the worst) exit code."""
     names, out, workers = _check(args)
+    note_first_compile()
     worst, lines = 0, []
     for name in names:
         module = load_study(name)

@@ -42,6 +42,7 @@ from marsbrake.sim.campaign.store import versions
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_verify import check_campaign_options
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import Interrupted, UsageError
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap
@@ -234,6 +235,8 @@ def run(args: argparse.Namespace) -> int:
         space.check_values({k: row.get(f"gain.{k}", float("nan")) for k in space.names})
     config = CampaignConfig(n=int(meta["cases"]), seed=settings.seed,
                             faults=tuple(meta["faults"]), gains=start)
+    if args.scheduler is None:
+        note_first_compile()
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,

@@ -22,6 +22,7 @@ from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_montecarlo import _SCHEDULER, WORKERS_MAX
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
 from marsbrake.tomlio import atomic_write_text
 from marsbrake.tuning.export import recorded_code_digest
@@ -91,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     classes = (CLEAN, *faults)
     class_sizes(requirements, classes, args.n, args.fault_n)  # exit 2 before any flight
     print(evidence_line(str(path)))
+    if args.scheduler is None:
+        note_first_compile()
     ver = verify(gains, requirements, classes, n=args.n, n_faults=args.fault_n, seed=args.seed,
                  workers=args.workers, scheduler=args.scheduler,
                  progress=not args.no_progress)

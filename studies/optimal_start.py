@@ -18,9 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from marsbrake.studies import checks
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
 from marsbrake.tuning.problem import DescentProblem, load_problem
-from marsbrake.tuning.separation import campaign_case_problem, scenario_from_state
+from marsbrake.tuning.separation import (
+    campaign_case_problem,
+    scenario_from_state,
+    separation_problem,
+)
 
 
 def _vector(where: str, value: Any) -> tuple[float, float, float]:
@@ -99,7 +104,11 @@ def load_start(args: argparse.Namespace) -> DescentProblem:
     if src is None:
         if case is not None:
             raise UsageError("--case: only with --from RUN_DIR")
-        return load_problem(args.scenario, args.vehicle)
+        problem = load_problem(args.scenario, args.vehicle, separation=False)
+        if problem.scenario.start_mode == 8:
+            return problem
+        note_first_compile()  # the loop flies to the separation
+        return separation_problem(problem)
     if Path(src).is_dir():
         from marsbrake.sim.campaign.run import load_case
 
@@ -111,6 +120,7 @@ def load_start(args: argparse.Namespace) -> DescentProblem:
         if replay.config.case_model != "closed-loop":
             raise UsageError(f"--from {src}: a {replay.config.case_model} campaign; only "
                              "closed-loop cases separate")
+        note_first_compile()
         return campaign_case_problem(replay.config, case)
     checks.input_file("--from", src)
     if case is not None:
