@@ -25,7 +25,6 @@ from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.sim.campaign.config import N_MAX, CampaignConfig
 from marsbrake.sim.campaign.dispersions import load_dispersions
 from marsbrake.sim.campaign.executors import CLUSTER_TIMEOUT_S, ClusterLost, default_workers
-from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.run import (
     CampaignResult,
     capped_workers,
@@ -40,6 +39,7 @@ from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import Interrupted, UsageError
+from marsbrake.studies.option_lists import faults_option
 from marsbrake.tomlio import atomic_write_text
 
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
@@ -110,7 +110,7 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
     chunk = 16 if args.chunk_size is None else args.chunk_size
     if chunk < 1:
         raise UsageError(f"--chunk-size must be >= 1, got {chunk}")
-    faults = parse_faults(args.faults)
+    faults = faults_option("--faults", args.faults)
     gains = load_gains(gains_argument("--gains", args.gains))
     vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
     nav_path = checks.input_file("--navigation", args.navigation)

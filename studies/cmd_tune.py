@@ -30,7 +30,6 @@ from pathlib import Path
 from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
-from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.requirements import (
     CLEAN,
     load_requirements,
@@ -44,6 +43,7 @@ from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_verify import check_campaign_options
 from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import Interrupted, UsageError
+from marsbrake.studies.option_lists import faults_option, params_option
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap
 from marsbrake.tuning.objective import (
@@ -136,10 +136,12 @@ def _search_meta(args: argparse.Namespace) -> dict:
             raise UsageError(f"--cases must be within [1, 100000], got {args.cases}")
         cases = args.cases
     base = load_gains(gains_argument("--gains", args.gains))
-    meta = {"params": args.params or "all", "optimizer": args.optimizer or "cma",
+    params = "all" if args.params is None else params_option("--params", args.params)
+    meta = {"params": params, "optimizer": args.optimizer or "cma",
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
-            "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
+            "faults": list(faults_option("--faults", args.faults)),
+            "base_gains": tomlio.canonical(base)}
     # their values are checked with a resumed history's (run)
     for option, key in (("--fault-share", "fault_share"), ("--fault-mix", "fault_mix")):
         if getattr(args, key) is not None:

@@ -16,7 +16,6 @@ import argparse
 import json
 
 from marsbrake.gnc.gains import load_gains
-from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.requirements import CLEAN, load_requirements
 from marsbrake.sim.code_digest import code_digest
 from marsbrake.studies import checks
@@ -24,6 +23,7 @@ from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_montecarlo import _SCHEDULER, WORKERS_MAX
 from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
+from marsbrake.studies.option_lists import faults_option
 from marsbrake.tomlio import atomic_write_text
 from marsbrake.tuning.export import recorded_code_digest
 from marsbrake.tuning.verification import class_sizes, verify
@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
     gains = load_gains(path)
     requirements = load_requirements(
         checks.input_file("--requirements", args.requirements) if args.requirements else None)
-    faults = tuple(requirements.classes)[1:] if args.faults is None else parse_faults(args.faults)
+    faults = (tuple(requirements.classes)[1:] if args.faults is None
+              else faults_option("--faults", args.faults))
     classes = (CLEAN, *faults)
     class_sizes(requirements, classes, args.n, args.fault_n)  # exit 2 before any flight
     print(evidence_line(str(path)))

@@ -6,7 +6,8 @@ velocity and the withdrawal rule come from ``--scenario`` (and ``--vehicle``), s
 scenario gives the same optimum as ``optimal --scenario`` alone (which flies the loop to the same
 state). ``--from RUN_DIR --case ID`` flies that case of a Monte Carlo run again to its separation
 (:func:`tuning.separation.campaign_case_problem`). Every field is checked before the solve: a
-missing key or a non-finite value is one line naming it (exit 2).
+missing key, a non-finite value or a state outside a scenario's plausible ranges (those of
+``sim/scenario.py``, checked by the scenario loader) is one line naming it (exit 2).
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+from marsbrake import tomlio
+from marsbrake.sim.scenario import Scenario
 from marsbrake.studies import checks
 from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import UsageError
+from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.problem import DescentProblem, load_problem
 from marsbrake.tuning.separation import (
     campaign_case_problem,
@@ -127,6 +131,40 @@ def load_start(args: argparse.Namespace) -> DescentProblem:
         raise UsageError(f"--case: only with --from RUN_DIR, not with the file {src}")
     sep = read_separation(src)
     problem = load_problem(args.scenario, args.vehicle, separation=False)
-    sc = scenario_from_state(problem.scenario, sep["r_m"], sep["v_m_s"], sep["mass_kg"],
-                             sep["withdrawal_judged"])
+    where = f"--from {src}"
+    try:
+        sc = scenario_from_state(problem.scenario, sep["r_m"], sep["v_m_s"], sep["mass_kg"],
+                                 sep["withdrawal_judged"])
+        sc = checked_as_a_file(sc)
+    except ConfigError as exc:
+        raise UsageError(f"{where}: {separation_key(exc.key)}: {exc.rule}") from None
     return DescentProblem(problem.vehicle, sc)
+
+
+STATE_KEYS = {"r0_m": "separation.r_m", "v0_m_s": "separation.v_m_s",
+              "mass_kg": "separation.mass_kg"}
+"""The scenario's start state and the ``simulate --json`` keys that give it."""
+
+
+def separation_key(key: str) -> str:
+    """Return the ``simulate --json`` key of scenario key ``key`` (``r0_m[2]``: ``r_m[2]``)."""
+    for mine, theirs in STATE_KEYS.items():
+        if key == mine or key.startswith(mine + "["):
+            return theirs + key[len(mine):]
+    return f"scenario {key}"
+
+
+def checked_as_a_file(sc: Scenario) -> Scenario:
+    """Return ``sc`` checked by the scenario loader as if read from a file.
+
+    ``dataclasses.replace`` runs ``Scenario.__post_init__`` only; the plausible ranges of
+    ``sim/scenario.py`` (``r0_m`` within +-100 km, ``v0_m_s`` within +-500 m/s...) are field
+    metadata that :func:`marsbrake.tomlio.from_dict` checks, so the state goes through it.
+
+    Raises
+    ------
+    tomlio.ConfigError
+        Naming the scenario key and the rule.
+    """
+    table = {k: v for k, v in tomlio.to_dict(sc, si=True).items() if v is not None}
+    return tomlio.from_dict(Scenario, table, si=True)
