@@ -30,7 +30,6 @@ from pathlib import Path
 from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, load_gains
 from marsbrake.sim.campaign.config import CampaignConfig
-from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.requirements import (
     CLEAN,
     load_requirements,
@@ -42,7 +41,9 @@ from marsbrake.sim.campaign.store import versions
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.cmd_verify import check_campaign_options
+from marsbrake.studies.compile_note import note_first_compile
 from marsbrake.studies.errors import Interrupted, UsageError
+from marsbrake.studies.option_lists import faults_option, params_option
 from marsbrake.tomlio import ConfigError
 from marsbrake.tuning.export import export, export_header, snap
 from marsbrake.tuning.objective import (
@@ -135,10 +136,12 @@ def _search_meta(args: argparse.Namespace) -> dict:
             raise UsageError(f"--cases must be within [1, 100000], got {args.cases}")
         cases = args.cases
     base = load_gains(gains_argument("--gains", args.gains))
-    meta = {"params": args.params or "all", "optimizer": args.optimizer or "cma",
+    params = "all" if args.params is None else params_option("--params", args.params)
+    meta = {"params": params, "optimizer": args.optimizer or "cma",
             "budget": budget, "evaluations": n_eval, "cases": cases,
             "seed": SEED_DEFAULT if args.seed is None else args.seed,
-            "faults": list(parse_faults(args.faults)), "base_gains": tomlio.canonical(base)}
+            "faults": list(faults_option("--faults", args.faults)),
+            "base_gains": tomlio.canonical(base)}
     # their values are checked with a resumed history's (run)
     for option, key in (("--fault-share", "fault_share"), ("--fault-mix", "fault_mix")):
         if getattr(args, key) is not None:
@@ -234,6 +237,8 @@ def run(args: argparse.Namespace) -> int:
         space.check_values({k: row.get(f"gain.{k}", float("nan")) for k in space.names})
     config = CampaignConfig(n=int(meta["cases"]), seed=settings.seed,
                             faults=tuple(meta["faults"]), gains=start)
+    if args.scheduler is None:
+        note_first_compile()
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,
