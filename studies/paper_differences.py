@@ -144,6 +144,9 @@ VARIANTS = {x.key: x for x in (
     Variant("no-cm-offset", "no centre-of-mass offset (mechanism check)",
             lambda sc: dataclasses.replace(sc, cm_offset_B_m=(0.0, 0.0, 0.0))),
     Variant("clean", "no 7 deg/s, no offset, no navigation error (mechanism check)", _clean),
+    Variant("paper-state+ideal-actuators", "the paper's separation state and near-ideal "
+            "attitude actuators (mechanism check)", _paper_state,
+            vehicle=_ideal_actuators),
     Variant("ideal-actuators", f"TCC shift x{IDEAL_TCC_FACTOR:g}, drives "
             f"{IDEAL_DRIVE_RATE_DEG_S:g} deg/s and {IDEAL_DRIVE_LAG_S * 1e3:g} ms",
             vehicle=_ideal_actuators),
@@ -192,6 +195,8 @@ CAUSES = (
     Cause("withdrawal_L", "fast-canopy", "33 m/s at separation but the warm-up's slowdown kept: "
           "not the speed, the slowdown after the forecast"),
     Cause("withdrawal_L", "t_max-9.7", "the distance follows the programme's duration"),
+    Cause("withdrawal_L", "paper-state+ideal-actuators", "as paper-state alone: the 15 m left "
+          "are not the tilt's overshoot"),
     Cause("withdrawal_L", "paper-state+scalar", "the paper's state and navigation together"),
     Cause("worst_tilt", "paper-state", "ip = 9 at F_max = 15 deg lasts 13.6 s, not 11.1 s: the "
           "warm-up's slowdown after the forecast (as the withdrawal)"),
@@ -220,11 +225,12 @@ CAUSES = (
 )
 
 
-def fly_case(case: str, variant: Variant, gains: GainSet | None = None) -> Landing:
+def fly_case(case: str, variant: Variant, gains: GainSet | None = None, seed: int = 0) -> Landing:
     """Fly one of :data:`CASES` with a variant's inputs (recorded: the figures need the traces).
 
     ``fig10`` is ``study paper``'s Fig. 10 landing: ``paper-withdrawal`` without drift or
-    perturbations, F_max = 20 deg and kvn = 10 deg per m/s.
+    perturbations, F_max = 20 deg and kvn = 10 deg per m/s. ``seed`` seeds the sensor noise
+    (0: ``fly``'s default, the landings of ``study paper``).
     """
     gains = gains or load_gains()
     if case == FIG10:
@@ -239,7 +245,7 @@ def fly_case(case: str, variant: Variant, gains: GainSet | None = None) -> Landi
         nav = dataclasses.replace(NavigationConfig.default(), filter=variant.nav_filter)
     vehicle = variant.vehicle(load_vehicle()) if variant.vehicle else None
     return fly(variant.scenario(sc), gains.with_values(**variant.gains) if variant.gains
-               else gains, vehicle=vehicle, nav_config=nav)
+               else gains, vehicle=vehicle, nav_config=nav, rng=np.random.default_rng(seed))
 
 
 def measures(case: str, landing: Landing) -> dict[str, float]:
@@ -249,8 +255,11 @@ def measures(case: str, landing: Landing) -> dict[str, float]:
     :func:`study_paper.fig10_measures`), plus the separation speed and the largest tilt.
     """
     r = landing.report
-    timing = {"ip9_s": r.mode_times_s.get(10, math.nan) - r.mode_times_s.get(9, math.nan),
-              "programme_s": programme_s(landing)}
+    t9 = r.mode_times_s.get(study_paper.IP_CLOSED, math.nan)
+    k9 = np.flatnonzero(landing.t_s >= t9)
+    timing = {"ip9_s": r.mode_times_s.get(10, math.nan) - t9,
+              "programme_s": programme_s(landing),
+              "closure_speed": -float(landing.x[k9[0], layout.V_L][2]) if k9.size else math.nan}
     if case == FIG10:
         return {**study_paper.fig10_measures(landing), **timing, **fig10_diagnostics(landing)}
     sep = -float(r.separation_v_L_m_s[2])
@@ -261,8 +270,10 @@ def measures(case: str, landing: Landing) -> dict[str, float]:
     t = landing.t_s
     closed = (t >= r.mode_times_s.get(study_paper.IP_CLOSED, math.nan)) & (t <= r.flight_time_s)
     tilt = np.abs(study_paper.signed_tilt_deg(landing)[0])
+    rate = np.abs(np.gradient(tilt, t))
     return {**study_paper.worst_measures(landing), **timing, "sep_speed": sep,
-            "worst_tilt_peak": float(np.max(tilt[closed])) if closed.any() else math.nan}
+            "worst_tilt_peak": float(np.max(tilt[closed])) if closed.any() else math.nan,
+            "worst_tilt_rate_max": float(np.max(rate[closed])) if closed.any() else math.nan}
 
 
 def programme_s(landing: Landing) -> float:
@@ -279,13 +290,14 @@ def fig10_diagnostics(landing: Landing) -> dict[str, float]:
     to the first 20 deg (the closed form's A = g_m, our tilt history); ``fig10_a_ramp_g`` [-]:
     the mean thrust acceleration over that interval in g_m; ``fig10_reversal_s`` [s]: when the
     tilt passes 0 deg on its way back, from the start of intense braking (< 0: still at
-    A = g_m in ip = 9).
+    A = g_m in ip = 9); ``fig10_a_reversal_g`` [-]: the mean thrust acceleration from there to
+    -20 deg, in g_m.
     """
     t, r, x = landing.t_s, landing.report, landing.x
     phi = study_paper.signed_tilt_deg(landing)[0]
     g_m = load_gains().vertical.gravity_m_s2
     out = {"fig10_vn_g_tilt_only": math.nan, "fig10_a_ramp_g": math.nan,
-           "fig10_reversal_s": math.nan}
+           "fig10_reversal_s": math.nan, "fig10_a_reversal_g": math.nan}
     closed = np.flatnonzero(t >= r.mode_times_s.get(study_paper.IP_CLOSED, math.nan))
     lim = math.degrees(study_paper.PHI_MAX_RAD) * 0.999
     up = np.flatnonzero((t >= t[closed[0]]) & (phi >= lim)) if closed.size else closed
@@ -298,6 +310,11 @@ def fig10_diagnostics(landing: Landing) -> dict[str, float]:
         rev = np.flatnonzero((np.arange(t.size) > up[0]) & (phi <= 0.0))
         if rev.size:
             out["fig10_reversal_s"] = float(t[rev[0]] - r.mode_times_s.get(10, math.nan))
+            down = np.flatnonzero((np.arange(t.size) >= rev[0]) & (phi <= -lim))
+            if down.size:
+                back = slice(rev[0], down[0] + 1)
+                out["fig10_a_reversal_g"] = float(
+                    np.mean(x[back, layout.THRUST] / x[back, layout.MASS]) / g_m)
     return out
 
 
@@ -321,18 +338,34 @@ def needed_flights(causes: Sequence[Cause] = CAUSES) -> list[tuple[str, str]]:
     return pairs
 
 
-def run(out_dir: Path) -> int:
-    """Fly every needed landing, write the table and the data, print the table; exit code."""
-    out = StudyOutputs(out_dir, NAME)
+def fly_all(out: StudyOutputs, seed: int = 0) -> dict[tuple[str, str], dict[str, float]]:
+    """Fly :func:`needed_flights` at one noise seed; ``{(case, variant): figures}``."""
     figures: dict[tuple[str, str], dict[str, float]] = {}
-    reports: dict[str, dict] = {}
     for case, key in needed_flights():
-        out.progress(f"flying {case} ({key})")
-        with out.cell(f"{case} {key}"):
-            landing = fly_case(case, VARIANTS[key])
+        out.progress(f"flying {case} ({key}, seed {seed})")
+        with out.cell(f"{case} {key} seed {seed}"):
+            landing = fly_case(case, VARIANTS[key], seed=seed)
             figures[case, key] = measures(case, landing)
-            reports[f"{case} {key}"] = {"success": landing.report.success,
-                                        "cause": landing.report.cause}
+            out.check(f"{case} {key} seed {seed}",
+                      landing.report.success or key != "shipped" or case == FIG10,
+                      f"{case} as shipped broke a limit: {landing.report.cause}")
+    return figures
+
+
+def _span(values: Sequence[float]) -> str:
+    finite = [v for v in values if math.isfinite(v)]
+    return f"{min(finite):.3g} to {max(finite):.3g}" if finite else "n/a"
+
+
+def run(out_dir: Path, seeds: int = 1) -> int:
+    """Fly every needed landing, write the tables and the data, print the table; exit code.
+
+    ``seeds`` > 1 flies everything again at noise seeds 1 .. seeds - 1 and adds the range of
+    the shares over the seeds to the table.
+    """
+    out = StudyOutputs(out_dir, NAME, quick=False)
+    by_seed = [fly_all(out, seed) for seed in range(max(seeds, 1))]
+    figures = by_seed[0]
     rows = []
     for p in PAPER.values():
         case = CASE_OF[p.key.split("_")[0]]
@@ -346,11 +379,21 @@ def run(out_dir: Path) -> int:
                          "within 10 %" if not misses(p.value, ours) else "none measured"])
         for c in causes:
             removed = figures.get((case, c.variant), {}).get(p.key, math.nan)
-            rows.append([p.quantity, p.value, p.unit, ours, miss, removed,
-                         share_explained(p.value, ours, removed),
-                         f"{c.variant}: {VARIANTS[c.variant].removed}", c.cause])
+            row = [p.quantity, p.value, p.unit, ours, miss, removed,
+                   share_explained(p.value, ours, removed),
+                   f"{c.variant}: {VARIANTS[c.variant].removed}", c.cause]
+            if seeds > 1:
+                row.insert(7, _span([share_explained(
+                    p.value, f.get((case, "shipped"), {}).get(p.key, math.nan),
+                    f.get((case, c.variant), {}).get(p.key, math.nan)) for f in by_seed]))
+            rows.append(row)
     headers = ["figure", "paper", "unit", "ours", "ours / paper - 1", "ours, cause removed",
                "share of the gap", "cause removed by", "cause"]
+    if seeds > 1:
+        headers.insert(7, f"share, noise seeds 0-{seeds - 1}")
+        for r in rows:
+            if len(r) < len(headers):
+                r.insert(7, "")
     notes = ["`python -m marsbrake.studies.paper_differences`: paper gains, default navigation "
              "(error-state filter) and the reference lander unless the variant says otherwise; "
              "share = (ours - ours with the cause removed) / (ours - paper): 1 closes the gap, "
@@ -366,8 +409,10 @@ def run(out_dir: Path) -> int:
                      "withdrawal programme); sep_speed: |Vz| at the separation command."])
     out.data(NAME, {"paper": {k: p.value for k, p in PAPER.items()},
                     "figures": {f"{c} {k}": v for (c, k), v in figures.items()},
+                    "figures_by_seed": [{f"{c} {k}": v for (c, k), v in f.items()}
+                                        for f in by_seed],
                     "variants": {k: v.removed for k, v in VARIANTS.items()},
-                    "reports": reports, "failed_cells": out.failures,
+                    "failed_cells": out.failures,
                     "failed_checks": out.checks})
     code = out.finish()
     print((out_dir / "tables" / f"{NAME}{'.partial' if out.partial else ''}.md").read_text())
@@ -375,13 +420,22 @@ def run(out_dir: Path) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``[--out DIR]`` (default ``./marsbrake-results/``); returns the exit code."""
+    """Command line: ``[--out DIR] [--seeds N]`` (default ``./marsbrake-results/``, 1).
+
+    Returns the exit code: 0 done, 1 a flight failed, a shipped paper case broke a limit or a
+    figure misses by more than 10 % with no cause measured; 2 bad arguments (argparse).
+    """
     ap = argparse.ArgumentParser(prog="python -m marsbrake.studies.paper_differences",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT,
                     help="output root (tables/, data/ under it); default ./marsbrake-results/")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="fly at sensor-noise seeds 0 .. N-1 and add each share's range "
+                         "(default 1: seed 0 only; each seed about 8 s)")
     args = ap.parse_args(argv)
-    return run(args.out)
+    if not 1 <= args.seeds <= 50:
+        ap.error(f"--seeds must be within 1..50, got {args.seeds}")
+    return run(args.out, args.seeds)
 
 
 if __name__ == "__main__":

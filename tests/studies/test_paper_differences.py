@@ -91,5 +91,6 @@ def test_main_writes_the_table_under_out_only(tmp_path, monkeypatch, capsys):
     assert data["figures"]["paper-withdrawal shipped"]["withdrawal_L"] == pytest.approx(
         OURS["withdrawal_L"], rel=OURS_REL["withdrawal_L"])
     assert math.isclose(data["paper"]["withdrawal_L"], PAPER["withdrawal_L"])
+    assert list(data)[0] == "quick" and data["quick"] is False  # docs/design.md, Studies
     assert "| paper-withdrawal: distance from the separation point |" in capsys.readouterr().out
     assert pd.DEFAULT_OUT.as_posix() == "marsbrake-results"
