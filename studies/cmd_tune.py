@@ -6,7 +6,11 @@ names), every candidate flying the same ``--cases`` cases (common random numbers
 candidate is a row of the history CSV (``--history``, default ``runs/tune/NAME-history.csv``),
 from which ``--resume HISTORY`` continues an interrupted search to the same result (the search
 options, the verification sizes and the requirements included, come from the history). The
-best set is written to ``runs/tune/NAME-best.toml`` (unverified), then verified on the holdout
+search treats failure as a constraint (:mod:`marsbrake.tuning.objective`: a candidate whose
+failures on the search's cases exceed what the requirements file allows ranks below every
+feasible one). After the search, the best distinct feasible candidates race on growing fresh
+search-stream cases (``--race N1,N2``, successive halving: :mod:`marsbrake.tuning.race`); the
+race's winner is written to ``runs/tune/NAME-best.toml`` (unverified), then verified on the holdout
 (docs/design.md, "Evidence"): every class of the requirements file (``--requirements``, default
 ``sim/data/requirements.toml``) at its size or at ``--verify-n`` / ``--verify-fault-n``, on the
 holdout slice of the best set and the code, and the base set on the same cases. ``--start FILE``
@@ -14,7 +18,8 @@ starts the search from another set (a warm start: the best of an earlier search,
 not searched are then the start set's, and the verification still compares with the base set.
 It is exported to ``--out`` (atomically) only when every class holds its requirement and no
 class does worse than the base set on the same cases; else exit 1, naming which class failed by
-how much. The search seeds are search-stream seeds: no search can draw a holdout case
+how much; when no candidate survives the race nothing is verified or exported (exit 1). The
+search seeds are search-stream seeds: no search can draw a holdout case
 (:mod:`marsbrake.sim.campaign.seeds`). Every input and output path is checked before the first
 flight (exit 2, one line).
 """
@@ -29,7 +34,7 @@ from pathlib import Path
 
 from marsbrake import tomlio
 from marsbrake.gnc.gains import GainSet, load_gains
-from marsbrake.sim.campaign.config import CampaignConfig
+from marsbrake.sim.campaign.config import N_MAX, CampaignConfig
 from marsbrake.sim.campaign.faults import parse_faults
 from marsbrake.sim.campaign.requirements import (
     CLEAN,
@@ -53,6 +58,15 @@ from marsbrake.tuning.objective import (
     Evaluation,
 )
 from marsbrake.tuning.optimizers import OPTIMIZERS, History, SearchSettings, read_meta, run_search
+from marsbrake.tuning.race import (
+    RACE_CANDIDATES,
+    RUNG_GROWTH,
+    check_sizes,
+    default_sizes,
+    parse_sizes,
+    run_race,
+    select_candidates,
+)
 from marsbrake.tuning.search_space import search_space
 from marsbrake.tuning.verification import class_sizes, gains_holdout_slice, verify
 
@@ -109,6 +123,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--verify-fault-n", type=int, metavar="N", dest="verify_fault_n",
                         help="holdout verification cases per fault class (default: the "
                              "requirements')")
+    parser.add_argument("--race", metavar="N1,N2,...",
+                        help=f"cases of each rung of the race of the best {RACE_CANDIDATES} "
+                             f"feasible candidates after the search, strictly increasing, from "
+                             f"--cases to {N_MAX} (default "
+                             f"{' then '.join(f'{k} x' for k in RUNG_GROWTH)} --cases)")
     parser.add_argument("--plot", metavar="PNG",
                         help="convergence plot (default runs/tune/NAME-convergence.png)")
     parser.add_argument("--out", metavar="FILE", required=True,
@@ -145,6 +164,8 @@ def _search_meta(args: argparse.Namespace) -> dict:
             if not meta["faults"]:
                 raise UsageError(f"{option} needs --faults")
             meta[key] = getattr(args, key)
+    meta["race"] = list(parse_sizes(args.race, cases) if args.race is not None
+                        else default_sizes(cases))
     if args.margin is not None:
         meta["margin"] = args.margin
     if args.sigma is not None:
@@ -165,7 +186,7 @@ def _search_meta(args: argparse.Namespace) -> dict:
 def _resume_meta(args: argparse.Namespace) -> dict:
     given = [o for o in ("params", "optimizer", "budget", "cases", "faults", "seed", "gains",
                          "start", "fault_share", "fault_mix", "margin", "sigma", "history",
-                         "requirements", "verify_n", "verify_fault_n")
+                         "requirements", "verify_n", "verify_fault_n", "race")
              if getattr(args, o) is not None]
     if given:
         raise UsageError(f"--resume takes the search from HISTORY; drop "
@@ -223,6 +244,11 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(req_meta, dict) or not isinstance(req_meta.get("table"), dict):
         raise ConfigError("history.requirements", "missing (a history of an older marsbrake)")
     requirements = requirements_from_table(req_meta["table"], str(req_meta.get("source")))
+    race_sizes = meta.get("race")
+    if not isinstance(race_sizes, list):
+        raise ConfigError("history.race", "missing (a history of an older marsbrake, searched "
+                          "without the failure constraint and the race)")
+    check_sizes(race_sizes, int(meta["cases"]), "history.race" if args.resume else "--race")
     n_verify, n_fault = meta.get("verify_n"), meta.get("verify_fault_n")
     class_sizes(requirements, tuple(requirements.classes), n_verify, n_fault)
     history_path, plot_path, best_path = _paths(args, out.stem)
@@ -233,39 +259,67 @@ def run(args: argparse.Namespace) -> int:
     for row in history.rows:  # a recorded candidate must still be a legal gain set
         space.check_values({k: row.get(f"gain.{k}", float("nan")) for k in space.names})
     config = CampaignConfig(n=int(meta["cases"]), seed=settings.seed,
-                            faults=tuple(meta["faults"]), gains=start)
+                            faults=tuple(meta["faults"]), gains=start,
+                            limits=requirements.limits)  # failures judged as the gate does
     t0 = time.perf_counter()
     try:
         with CampaignObjective(space, config, args.workers, args.scheduler,
-                               share, mix, margin) as objective:
+                               share, mix, margin, requirements) as objective:
             result = run_search(objective, space.to_unit(start), settings, history,
                                 progress=not args.no_progress,
                                 status=lambda: f"{objective.landings_per_s:.0f} landings/s")
             rate, landings = objective.landings_per_s, objective.landings
-        search_s = time.perf_counter() - t0
-        best = snap(space.from_unit(result.best_u, name=out.stem))
-        start_row = history.rows[0]
-        start_label = "start set" if start is not base else "base set"
-        print(f"search: {result.n_evaluations} candidates ({result.n_replayed} from the history)"
-              f" x {config.n} cases, {landings} landings flown in {search_s:.1f} s, "
-              f"{rate:.0f} landings/s")
-        print(f"objective: {start_label} {start_row['objective']:.3f} kg (fuel mean "
-              f"{start_row['fuel_mean_kg']:.2f} kg), best {result.best.objective:.3f} kg (fuel "
-              f"mean {result.best.columns()['fuel_mean_kg']:.2f} kg), same {config.n} cases")
-        tomlio.atomic_write_text(best_path, tomlio.dumps(best, "unverified best candidate of "
-                                                         f"the search in {history_path}"))
-        from marsbrake.tuning.plotting import plot_convergence
+            search_s = time.perf_counter() - t0
+            start_row = history.rows[0]
+            start_label = "start set" if start is not base else "base set"
+            print(f"search: {result.n_evaluations} candidates ({result.n_replayed} from the "
+                  f"history) x {config.n} cases, {landings} landings flown in {search_s:.1f} s,"
+                  f" {rate:.0f} landings/s")
+            best_cols = result.best.columns()
+            print(f"objective: {start_label} {start_row['objective']:.3f} kg (fuel mean "
+                  f"{start_row['fuel_mean_kg']:.2f} kg, {start_row['n_failures']:.0f} failed, "
+                  f"allowed {start_row['failures_allowed']:.0f}), best "
+                  f"{result.best.objective:.3f} kg (fuel mean {best_cols['fuel_mean_kg']:.2f} "
+                  f"kg, {best_cols['n_failures']:.0f} failed, allowed "
+                  f"{best_cols['failures_allowed']:.0f}), same {config.n} cases")
+            from marsbrake.tuning.plotting import plot_convergence
 
-        plot_convergence(history.rows, plot_path)
-        vslice = gains_holdout_slice(best)  # the best set's holdout: nobody chooses it
+            plot_convergence(history.rows, plot_path)
+            entrants = select_candidates(history.rows, space.size)
+            candidates = {i: snap(space.from_unit(
+                [history.rows[i][f"u{d}"] for d in range(space.size)], name=out.stem))
+                for i in entrants}
+            print(f"race: {len(candidates)} distinct feasible candidates of the search "
+                  f"({', '.join(map(str, candidates)) or 'none'}) on "
+                  f"{' then '.join(map(str, race_sizes))} fresh cases")
+            t_race = time.perf_counter()
+            race = run_race(candidates, race_sizes, settings.seed, objective.evaluate_gains,
+                            progress=print)
+            race_s = time.perf_counter() - t_race
+        winner = race.winner
+        print(race.lines()[-1] + f" ({objective.landings - landings} landings in {race_s:.1f} s)")
+        if winner is None:
+            fallback = snap(space.from_unit(result.best_u, name=out.stem))
+            tomlio.atomic_write_text(best_path, tomlio.dumps(
+                fallback, f"unverified best candidate of the search in {history_path}; no "
+                          "candidate survived the race"))
+            print("not exported: no candidate stayed feasible through the race "
+                  f"({', '.join(map(str, race_sizes))} cases); the search's best is in "
+                  f"{best_path}")
+            return 1
+        best = candidates[winner]
+        tomlio.atomic_write_text(best_path, tomlio.dumps(
+            best, f"unverified winner (candidate {winner}) of the race after the search in "
+                  f"{history_path}"))
         with campaign_backend(args.workers, args.scheduler) as backend:  # one pool for both
+            vslice = gains_holdout_slice(best)  # the best set's holdout: nobody chooses it
             kw = dict(requirements=requirements, n=n_verify, n_faults=n_fault, seed=vslice,
                       stream=HOLDOUT, backend=backend, progress=not args.no_progress)
             tuned_v = verify(best, **kw)
             base_v = verify(base, **kw)  # the same cases
     except KeyboardInterrupt:
-        raise Interrupted(f"search stopped; nothing exported; continue with marsbrake tune "
-                          f"--resume {history_path} --out {out}") from None
+        raise Interrupted(f"search, race or verification stopped; nothing exported; continue "
+                          f"with marsbrake tune --resume {history_path} --out {out}") from None
     problems = tuned_v.problems()
     for t, b in zip(tuned_v.classes, base_v.classes):
         if t.verdict.n_passed < b.verdict.n_passed:
@@ -284,7 +338,9 @@ def run(args: argparse.Namespace) -> int:
                  if k not in ("base_gains", "start_gains", "requirements")},
               "base_gains": base.name, "start_gains": start.name,
               "candidates": result.n_evaluations, "objective_best_kg": result.best.objective,
-              "objective_start_kg": start_row["objective"], "verify_holdout_slice": vslice,
+              "objective_start_kg": start_row["objective"],
+              "race_winner": winner, "objective_winner_kg": history.rows[winner]["objective"],
+              "race_result": race.to_json(), "verify_holdout_slice": vslice,
               "search_campaign_hash": config.hash, "bounds": space.bounds_table(),
               "versions": {**versions(), "cma": metadata.version("cma")},
               "history": str(history_path)}

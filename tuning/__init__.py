@@ -9,8 +9,10 @@
   :mod:`dynamics`;
 * :mod:`tuning.resimulate` - open-loop replay through the numeric models;
 * :mod:`tuning.search_space`, :mod:`tuning.objective`, :mod:`tuning.optimizers`,
-  :mod:`tuning.export` - the gain search (bounds from the GainSet fields, a campaign objective on
-  common random numbers, CMA-ES / differential evolution / polish, export);
+  :mod:`tuning.race`, :mod:`tuning.export` - the gain search (bounds from the GainSet fields, a
+  campaign objective on common random numbers with failure as a constraint, CMA-ES /
+  differential evolution / polish, the race of the best feasible candidates on fresh cases,
+  export);
 * :mod:`tuning.verification` - verification against the requirements file, on the holdout;
 * :mod:`tuning.plotting` - figures.
 """

@@ -84,10 +84,14 @@ def plot_convergence(rows: list[dict[str, float]], path: str | Path, ax=None):
     obj = np.array([r["objective"] for r in rows])
     idx = np.arange(obj.size)
     phase = np.array([r.get("phase", 0.0) for r in rows])
+    feasible = np.array([r.get("feasible", 1.0) == 1.0 for r in rows], dtype=bool)
     for value, label in ((0.0, "CMA-ES"), (1.0, "differential evolution"), (2.0, "polish")):
-        sel = phase == value
+        sel = (phase == value) & feasible
         if sel.any():
             ax.scatter(idx[sel], obj[sel], s=8, alpha=0.5, label=label)
+    if (~feasible).any():  # above INFEASIBLE_KG (tuning/objective.py)
+        ax.scatter(idx[~feasible], obj[~feasible], s=10, marker="x", color="grey", alpha=0.5,
+                   label="infeasible (failures over the allowance)")
     ax.plot(idx, np.minimum.accumulate(obj), color="k", label="best so far")
     if obj.size and obj[0] > 0:
         ax.axhline(obj[0], color="grey", ls="--", lw=1, label="base set")

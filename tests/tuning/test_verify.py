@@ -252,7 +252,7 @@ def _tune(tmp: Path, *extra: str) -> subprocess.Popen:
 
 
 TINY = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "12", "--cases", "60",
-        "--workers", "2"]
+        "--workers", "2", "--race", "60,120"]  # the default race, 240 then 960 cases, is 40 s
 
 
 def test_interrupted_tune_writes_no_gain_file_and_resumes(tmp_path):
