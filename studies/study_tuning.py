@@ -4,7 +4,8 @@ The search of ``marsbrake tune`` (:mod:`marsbrake.tuning.optimizers`: CMA-ES the
 polish, every candidate on the same cases), from the paper set, seeded. Full: the ``tune
 --budget quick`` search (120 candidates x 100 cases over every tunable gain), verified on 400
 holdout cases clean and 100 a fault class against the requirements relaxed to what those
-cases can show (a demonstration of the search, not the export gate); quick: 8 candidates x 4
+cases can show (a demonstration of the search, not the export gate: no race, failures judged
+against the shipped requirements as in ``tune``); quick: 8 candidates x 4
 cases over the horizontal gains (CMA-ES population 4), verified on 10 clean cases (seconds).
 Writes ``data/tuning-history.csv`` (the search's history, resumable by ``marsbrake tune
 --resume``), ``data/tuning-gains.toml`` (the best set with its evidence: never into
@@ -29,6 +30,7 @@ from marsbrake.studies.study_kit import StudyOutputs, fmt
 from marsbrake.tuning.export import export_header, snap
 from marsbrake.tuning.objective import EXCESSES, CampaignObjective, Evaluation
 from marsbrake.tuning.optimizers import History, SearchSettings, run_search
+from marsbrake.tuning.race import default_sizes
 from marsbrake.tuning.search_space import search_space
 from marsbrake.tuning.verification import gains_holdout_slice, verify
 
@@ -47,18 +49,23 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
     base = load_gains()
     space = search_space(base, params)
     settings = SearchSettings("cma", n_eval, SEED_DEFAULT, popsize=popsize)
+    shipped = load_requirements()
+    # what tune --resume needs to take the search up (it then races and verifies as tune does)
     meta = {"params": params, "optimizer": "cma", "budget": str(n_eval),
             "evaluations": n_eval, "cases": cases, "seed": SEED_DEFAULT, "faults": [],
-            "base_gains": tomlio.canonical(base)}
+            "base_gains": tomlio.canonical(base), "race": list(default_sizes(cases)),
+            "requirements": {"source": shipped.source, "table": shipped.table},
+            "verify_n": shipped.classes[CLEAN].cases, "verify_fault_n": None}
     empty = Evaluation(0.0, 0.0, 0.0, 0.0, 0, 0, {k: 0.0 for k in EXCESSES},
                        {k: 0.0 for k in space.names})
-    config = CampaignConfig(n=cases, seed=SEED_DEFAULT, gains=base)
-    rows, data = [], {"search": {k: v for k, v in meta.items() if k != "base_gains"}}
+    config = CampaignConfig(n=cases, seed=SEED_DEFAULT, gains=base, limits=shipped.limits)
+    rows, data = [], {"search": {k: v for k, v in meta.items()
+                                 if k not in ("base_gains", "requirements", "race")}}
     with tempfile.TemporaryDirectory() as tmp, out.cell("search"):
         history = History(Path(tmp) / "history.csv", meta, space.size, list(empty.columns()))
         out.progress(f"search: {n_eval} candidates x {cases} cases over {params} "
                      f"({space.size} gains)")
-        with CampaignObjective(space, config, workers) as objective:
+        with CampaignObjective(space, config, workers, requirements=shipped) as objective:
             result = run_search(objective, space.to_unit(base), settings, history,
                                 progress=False)
         out.text("data", f"{NAME}-history.csv", history.path.read_text(encoding="utf-8"))
@@ -66,7 +73,7 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
         out.figure(f"{NAME}-convergence", lambda p: plot_convergence(hist_rows, p))
         best = snap(space.from_unit(result.best_u, name="tuning-study"))
         vslice = gains_holdout_slice(best)
-        requirements = load_requirements().relaxed_to(n_verify, max(n_fault, 1))
+        requirements = shipped.relaxed_to(n_verify, max(n_fault, 1))
         out.progress(f"verifying the best and the base set on holdout slice {vslice}: "
                      f"{n_verify} clean cases" + (f", {n_fault} a fault class" if n_fault else ""))
         with campaign_backend(workers) as backend:  # one pool for both sets
