@@ -16,7 +16,6 @@ Run: .venv/bin/python benchmarks/step_size.py [--n 1000] [--out benchmarks/step_
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 

@@ -26,7 +26,8 @@ from marsbrake.tuning.compare import MODES, CompareResult, run_compare
 from marsbrake.tuning.compare_grid import load_grid
 
 COLUMNS = ("gains", "grid", "grid_vertical_m_s", "grid_drift_m_s", "grid_height_m", "vr0_m_s",
-           "vn0_m_s", "h0_m", "heuristic_braking_fuel_to_contact_kg", "heuristic_lte_fuel_to_contact_kg",
+           "vn0_m_s", "h0_m", "heuristic_braking_fuel_to_contact_kg",
+           "heuristic_lte_fuel_to_contact_kg",
            "heuristic_fuel_to_rest_kg", "warmup_fuel_kg", "optimal_fuel_kg", "bound_fuel_kg",
            "ratio", "ratio_to_rest", "heuristic_time_s", "optimal_time_s", "gravity_loss_kg",
            *(f"fuel_ip{ip}_kg" for ip in MODES), "heuristic_landed", "status", "reason")

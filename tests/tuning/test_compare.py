@@ -98,7 +98,8 @@ def check_row(r):
     tsiolkovsky = r["separation_mass_kg"] * -math.expm1(-dv_min / dv.exhaust_velocity_m_s)
     assert r["optimal_fuel_kg"] >= tsiolkovsky
     # the fuel by mode adds up to the fuel from separation to rest; the gravity loss is its formula
-    assert sum(r["fuel_by_mode_kg"].values()) == pytest.approx(r["heuristic_fuel_to_rest_kg"], rel=rel)
+    assert sum(r["fuel_by_mode_kg"].values()) == pytest.approx(r["heuristic_fuel_to_rest_kg"],
+                                                               rel=rel)
     assert r["gravity_loss_kg"] == pytest.approx(
         r["separation_mass_kg"] * dv.gravity_m_s2 * (r["heuristic_time_s"] - r["optimal_time_s"])
         / dv.exhaust_velocity_m_s, rel=rel)
@@ -327,8 +328,9 @@ def test_fuel_study_writes_its_files(tmp_path):
     assert len(states) == len(rows)
     for t, r in zip(states, rows):
         assert (t["gains"], t["grid"]) == (r["gains"], r["grid"])
-        for key in ("vr0_m_s", "h0_m", "heuristic_fuel_to_rest_kg", "optimal_fuel_kg", "bound_fuel_kg",
-                    "ratio"):
+        for key in ("vr0_m_s", "h0_m", "heuristic_fuel_to_rest_kg",
+                    "heuristic_braking_fuel_to_contact_kg", "optimal_fuel_kg", "bound_fuel_kg",
+                    "ratio", "ratio_to_rest"):
             assert float(t[key]) == r[key], key  # the full-precision number of the JSON row
         for ip in compare.MODES:
             assert float(t[f"fuel_ip{ip}_kg"]) == r["fuel_by_mode_kg"][str(ip)]
