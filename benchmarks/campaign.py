@@ -6,6 +6,7 @@ their telemetry and trajectory (as ``marsbrake simulate --replay`` does), their 
 numba compile time (cold: an empty cache; warm: loading the cache, as each spawned worker does).
 
 Run: .venv/bin/python benchmarks/campaign.py [--n 10000] [--workers 2] [--repeat 1]
+     [--world aerodynamics,wind]   (the physical effects on, sim/world.py; default none)
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import time
 
 from marsbrake.sim.campaign import CampaignConfig, run_campaign
 from marsbrake.sim.campaign.case import fly_case, fly_case_result
+from marsbrake.sim.world import World
 
 _FIRST_CALL = ("import time; t0 = time.perf_counter(); "
                "from marsbrake.sim.campaign import CampaignConfig; "
@@ -64,9 +66,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--reference-cases", type=int, default=50,
                     help="cases flown through the single-landing path (default 50)")
     ap.add_argument("--faults", default="", help="fault names, comma separated, or 'all'")
+    ap.add_argument("--world", default="", help="effects on, comma separated: aerodynamics, wind")
     a = ap.parse_args(argv)
     faults = tuple(f for f in a.faults.split(",") if f)
-    config = CampaignConfig(n=a.n, seed=a.seed, faults=faults)
+    world = World(**{name: True for name in a.world.split(",") if name})
+    config = CampaignConfig(n=a.n, seed=a.seed, faults=faults, world=world)
+    print(f"world: {world.label}")
 
     with tempfile.TemporaryDirectory() as cold:
         imp, cold_s = first_call_s(cold)

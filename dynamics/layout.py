@@ -53,7 +53,15 @@ WIND_L = slice(25, 28)           # [m/s] wind velocity in L (the canopy's drag i
 GROUND_GRADIENT = slice(28, 30)  # [-] (gx, gy): the ground is z_L = gx x_L + gy y_L
 GROUND_CONTACT = 30              # [-] 1: the legs meet the ground plane; 0: no ground (nominal)
 FRICTION_SCALE = 31              # [-] factor on the legs' friction coefficient
-NP = 32
+# the lander's own aerodynamics and its mean wind (docs/design.md, "The world"); nominal: off
+AERO_ON = 32                     # [-] factor on the lander's aerodynamic force: 1 on, 0 off
+DENSITY_SCALE = 33               # [-] factor on the vehicle file's surface density (mars table)
+SCALE_HEIGHT_SCALE = 34          # [-] factor on the vehicle file's density scale height
+LANDER_WIND_L = slice(35, 37)    # [m/s] (x, y) the lander's mean wind at and above the top of
+                                 # the surface layer (0: still air)
+WIND_LAYER_M = 37                # [m] height of that top, the log law's reference height
+ROUGHNESS_M = 38                 # [m] roughness length z0 of the log law (wind 0 at z0)
+NP = 39
 
 NOMINAL_P = np.ones(NP)
 NOMINAL_P[CM_OFFSET_B] = 0.0
@@ -61,10 +69,18 @@ NOMINAL_P[PARACHUTE_DRAG_KG_PER_M] = 0.0
 NOMINAL_P[WIND_L] = 0.0
 NOMINAL_P[GROUND_GRADIENT] = 0.0
 NOMINAL_P[GROUND_CONTACT] = 0.0
+NOMINAL_P[AERO_ON] = 0.0
+NOMINAL_P[LANDER_WIND_L] = 0.0
+# the surface layer's top 300 m and z0 = 1 cm: the middles of sim/data/dispersions.toml's
+# wind_layer_height_m and wind_roughness_m (each an assumption sourced there)
+NOMINAL_P[WIND_LAYER_M] = 300.0
+NOMINAL_P[ROUGHNESS_M] = 0.01
 NOMINAL_P.setflags(write=False)
-"""Nominal dispersions: no wind, no canopy drag, flat ground, and no ground contact: the model of
-the optimiser and of every flight that ends at the first touch (its flight may run below z_L = 0).
-A flight that runs on to rest sets ``p[GROUND_CONTACT] = 1`` (:func:`with_ground`)."""
+"""Nominal dispersions: no wind, no canopy drag, flat ground, no ground contact and no lander
+aerodynamics: the model of the optimiser and of every flight that ends at the first touch (its
+flight may run below z_L = 0). A flight that runs on to rest sets ``p[GROUND_CONTACT] = 1``
+(:func:`with_ground`); the scenario's ``[world]`` switches set the aerodynamics and the wind
+(:mod:`sim.world`)."""
 
 
 def with_ground(p: np.ndarray, gradient=(0.0, 0.0)) -> np.ndarray:

@@ -198,11 +198,45 @@ class LandingLegs:
 
 
 @dataclass(frozen=True)
+class Aerodynamics:
+    """The lander's own aerodynamics after separation: a drag force through a centre of pressure.
+
+    The vehicle file gives no shape beyond a reference area, so the model is a drag force against
+    the air-relative velocity ``v_rel = v_L - wind_L(h)``, ``D = -1/2 rho |v_rel| v_rel Cd A``,
+    the same at every angle of attack (no normal force: an assumption), acting at the centre of
+    pressure on the X_b axis, so that it has a moment about a centre of mass off that point.
+    """
+
+    reference_area_m2: float = positive(range=(0.01, 100.0))
+    """[m^2] reference area A of the drag coefficient; plausible 0.01 - 100 m^2."""
+    drag_coefficient: float = positive(range=(0.05, 3.0))
+    """[-] drag coefficient Cd on that area; plausible 0.05 - 3 (bluff bodies 0.5 - 2)."""
+    centre_of_pressure_x_m: float = bounded(-5.0, 5.0)
+    """[m] centre of pressure on X_b, from the nominal centre of mass (+: towards the top);
+    within +-5 m."""
+
+    @property
+    def drag_area_m2(self) -> float:
+        """[m^2] Cd A."""
+        return self.drag_coefficient * self.reference_area_m2
+
+
+@dataclass(frozen=True)
 class Mars:
-    """Plane-parallel Mars environment."""
+    """Plane-parallel Mars environment with an exponential atmosphere.
+
+    The density at height ``h`` above the landing site is ``rho(h) = rho_0 exp(-h / H)``; a case
+    scales ``rho_0`` and ``H`` by its dispersion factors (``p[DENSITY_SCALE]``,
+    ``p[SCALE_HEIGHT_SCALE]``).
+    """
 
     gravity_m_s2: float = positive(range=(0.1, 30.0))
     """[m/s^2] surface gravity; plausible 0.1 - 30 (Mars: 3.711)."""
+    surface_density_kg_m3: float = positive(range=(1.0e-3, 0.1))
+    """[kg/m^3] atmospheric density rho_0 at the landing site; plausible 0.001 - 0.1 (Mars:
+    ~0.020)."""
+    density_scale_height_m: float = positive(range=(5.0e3, 2.5e4))
+    """[m] density scale height H; plausible 5 - 25 km (Mars: ~11.1 km)."""
 
 
 @dataclass(frozen=True)
@@ -215,6 +249,7 @@ class VehicleParams:
     lte: StabilisationEngines
     parachute: Parachute
     legs: LandingLegs
+    aerodynamics: Aerodynamics
     mars: Mars
 
     @property

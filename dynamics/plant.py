@@ -9,7 +9,7 @@ Two backends compute the same thing:
   ``tests/dynamics/test_plant.py`` proves the twin equal to the symbolic model to 1e-9 on random
   states, inputs and dispersions.
 
-Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 32); n = 1 is a
+Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 39); n = 1 is a
 single landing. Integration is RK4 with ``u`` and ``p`` held over the step (zero-order hold, as
 the onboard computer issues its commands once per control cycle).
 """
@@ -26,6 +26,7 @@ import numpy as np
 from . import layout as L
 from .frames import Q_LB_UPRIGHT, dcm_from_quat
 from .params import VehicleParams
+from .plant_aero import _CDA, _NC_AERO, aero_loads
 from .plant_loads import (
     _ATTACH,
     _FEET,
@@ -44,7 +45,7 @@ from .rigid_body import rigid_body_6dof, rk4_step_function
 _G, _VE, _VE_LTE, _PMIN, _TCD_SLOPE, _TCD_MIN, _TCD_MAX, _TCC_MAX = range(8)
 _TCC_SHIFT, _DRIVE_LAG, _RATE_MAX, _THRUST_LAG, _IXX, _IYY, _IZZ, _R_CH, _F_LTE = range(8, 17)
 _LTE_POS, _LTE_DIR = 17, 41
-_NC = 89
+_NC = _NC_AERO
 
 
 def pack_constants(vehicle: VehicleParams) -> np.ndarray:
@@ -66,7 +67,10 @@ def pack_constants(vehicle: VehicleParams) -> np.ndarray:
     feet = np.asarray(legs.foot_positions_B_m, dtype=float)
     c[_LEG_K:_FEET] = (legs.stiffness_N_per_m, legs.damping_N_s_per_m, legs.friction_coefficient,
                        legs.friction_speed_m_s, np.linalg.norm(feet, axis=1).max())
-    c[_FEET:] = np.ravel(feet)
+    c[_FEET:_CDA] = np.ravel(feet)
+    aero, mars = vehicle.aerodynamics, vehicle.mars
+    c[_CDA:] = (aero.drag_area_m2, aero.centre_of_pressure_x_m, mars.surface_density_kg_m3,
+                mars.density_scale_height_m)
     return c
 
 
@@ -107,7 +111,9 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     """Compute :func:`_rhs` given the external loads.
 
     ``el``: force on the lander in L, ``et``: its torque in B, ``rf``: the riser's part of
-    ``el`` (whose reaction acts on the canopy).
+    ``el`` (whose reaction acts on the canopy). The lander's aerodynamic load
+    (:func:`dynamics.plant_aero.aero_loads`, zero unless ``p[AERO_ON]``) is added here, so that
+    every path of the plant (free flight, riser, legs) carries it.
     """
     thrust = x[17]
     shift = _clip(thrust / (0.5 * c[_PMIN]), 0.0, 1.0) * c[_TCC_SHIFT]
@@ -148,6 +154,11 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     wx, wy, wz = x[10], x[11], x[12]
     # R_LB, the same unnormalised formula as frames.dcm_from_quat
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
+    if p[32] != 0.0:
+        afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20,
+                                                  r21, r22)
+        elx, ely, elz = elx + afx, ely + afy, elz + afz
+        etx, ety, etz = etx + atx, ety + aty, etz + atz
     ebx = r00 * elx + r10 * ely + r20 * elz
     eby = r01 * elx + r11 * ely + r21 * elz
     ebz = r02 * elx + r12 * ely + r22 * elz

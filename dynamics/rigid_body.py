@@ -28,7 +28,10 @@ The external loads (:func:`external_loads`) are
   Coulomb friction ``-mu N v_t / sqrt(|v_t|^2 + v_eps^2)`` against the foot's tangential velocity.
 
 With the riser detached and no foot in the ground both are exactly zero: the lander's equations
-are then those of the free-flying model, number for number.
+are then those of the free-flying model, number for number. The lander's own aerodynamics
+(:func:`aerodynamic_loads`: drag against the air-relative velocity in an exponential atmosphere
+with a logarithmic surface-layer wind, through the centre of pressure) add to the external loads
+when ``p[AERO_ON]`` is not zero; nominally it is (the model of the optimiser is then unchanged).
 """
 
 from __future__ import annotations
@@ -179,6 +182,40 @@ def external_loads(vehicle: VehicleParams, x, u, p):
             ca.vertcat(*normals))
 
 
+def aerodynamic_loads(vehicle: VehicleParams, x, p):
+    """Return the lander's aerodynamic force in L and its torque in B (CasADi expressions).
+
+    ``rho(z) = rho_0 k_rho exp(-z / (H k_H))``; the wind ``s(h) w_ref`` with ``s(h) =
+    ln(clip(h, z0, h_top) / z0) / ln(h_top / z0)`` of the height ``h`` above the ground plane;
+    ``F_L = -on 1/2 rho Cd A |v_rel| v_rel`` with ``v_rel = v_L - wind_L``, at the centre of
+    pressure on X_b (the terms of :mod:`dynamics.plant_aero`).
+
+    Returns
+    -------
+    tuple
+        ``(force_L_N (3,), torque_B_Nm (3,))``.
+    """
+    aero, mars = vehicle.aerodynamics, vehicle.mars
+    r_L = [x[L.R_L][i] for i in range(3)]
+    v_L = [x[L.V_L][i] for i in range(3)]
+    gx, gy = p[L.GROUND_GRADIENT][0], p[L.GROUND_GRADIENT][1]
+    top, z0 = p[L.WIND_LAYER_M], p[L.ROUGHNESS_M]
+    h_c = _clip(r_L[2] - gx * r_L[0] - gy * r_L[1], z0, top)
+    s = ca.log(h_c / z0) / ca.log(top / z0)
+    wind = p[L.LANDER_WIND_L]
+    v_rel = [v_L[0] - s * wind[0], v_L[1] - s * wind[1], v_L[2]]
+    speed = ca.sqrt(_dot(v_rel, v_rel) + 1e-18)  # finite derivative in still air
+    rho = (mars.surface_density_kg_m3 * p[L.DENSITY_SCALE]
+           * ca.exp(-r_L[2] / (mars.density_scale_height_m * p[L.SCALE_HEIGHT_SCALE])))
+    k = p[L.AERO_ON] * 0.5 * rho * aero.drag_area_m2 * speed
+    force = [-k * v_rel[i] for i in range(3)]
+    cm = [p[L.CM_OFFSET_B][i] for i in range(3)]
+    arm = [aero.centre_of_pressure_x_m - cm[0], -cm[1], -cm[2]]
+    q = [x[L.Q_LB][i] for i in range(4)]
+    torque = _cross(arm, _to_body(_dcm(q), force))
+    return ca.vertcat(*force), ca.vertcat(*torque)
+
+
 def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     """Build the 6-DoF equations of motion as a CasADi ``Function``.
 
@@ -190,10 +227,10 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     Returns
     -------
     casadi.Function
-        ``rigid_body_6dof(x[24], u[13], p[32]) -> (xdot[24], f_B[3], chamber_thrust_N[4],
+        ``rigid_body_6dof(x[24], u[13], p[39]) -> (xdot[24], f_B[3], chamber_thrust_N[4],
         torque_B_Nm[3], riser_tension_N, foot_normal_N[4])``; ``f_B`` [m/s^2] is the specific
         force in body axes (what an accelerometer at the centre of mass measures: actuators,
-        riser and legs), ``torque_B_Nm`` the actuators' torque alone.
+        riser, legs and aerodynamics), ``torque_B_Nm`` the actuators' torque alone.
     """
     eng = vehicle.engine
     x = ca.SX.sym("x", L.NX)
@@ -205,6 +242,8 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     mass = x[L.MASS]
     chamber, force, torque, flow = actuator_forces(vehicle, x, u, p)
     ext_L, ext_torque, acc_c, tension, normals = external_loads(vehicle, x, u, p)
+    aero_L, aero_torque = aerodynamic_loads(vehicle, x, p)
+    ext_L, ext_torque = ext_L + aero_L, ext_torque + aero_torque
     ext_B = _to_body(_dcm(q), [ext_L[i] for i in range(3)])
 
     f_B = ca.vertcat(*[(force[i] + ext_B[i]) / mass for i in range(3)])

@@ -20,10 +20,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.3.0"
+__version__ = "0.4.0.dev0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "acec75ee429876236f46cd8389fd1b5c644c0968928ddf08c44e799477866b41"
+FLIGHT_SOURCE_SHA256 = "4714feb538b0def611b4fc3eb6c9fffc8441976f4d1998cde8353d5f584c9de4"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m

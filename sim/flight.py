@@ -71,6 +71,7 @@ from .jit_cache import guard as guard_kernel_cache
 from .noise import CONTROL_CYCLE_S, SensorNoise, max_cycles, poll_period_cycles
 from .report import NonFiniteStateError, TouchdownReport, make_report
 from .scenario import Scenario
+from .world import world_parameters
 
 NOISE_CYCLES = 4500
 """[-] cycles of noise drawn before a flight (45 s; extended on demand)."""
@@ -152,13 +153,15 @@ def flight_parameters(p: np.ndarray, scenario: Scenario, vehicle: VehicleParams,
 
     The canopy's drag holds the lander and itself at the scenario's descent speed,
     ``k = (m + m_canopy) g / v^2``, relative to a wind that is the scenario's drift; the legs
-    meet the scenario's ground.
+    meet the scenario's ground; the scenario's ``[world]`` switches the lander's aerodynamics
+    and its wind, the canopy's above the surface layer (:func:`sim.world.world_parameters`).
     """
     out = layout.with_ground(np.reshape(np.array(p, dtype=float), (1, layout.NP)),
                              terrain.gradient_L)
     weight_N = (mass_kg + vehicle.parachute.canopy_mass_kg) * vehicle.mars.gravity_m_s2
     out[0, layout.PARACHUTE_DRAG_KG_PER_M] = weight_N / scenario.vertical_speed_m_s ** 2
     out[0, layout.WIND_L] = (*scenario.v0_m_s[:2], 0.0)
+    world_parameters(out[0], scenario.world, scenario.v0_m_s[:2])
     return np.ascontiguousarray(out)
 
 

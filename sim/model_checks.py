@@ -121,6 +121,11 @@ def run_checks(vehicle: VehicleParams, plant: Plant | None = None) -> list[Check
     xs += rng.normal(0, 0.3, (n, layout.NX))
     us = rng.uniform(0, 1, (n, layout.NU))
     ps = layout.nominal_parameters(n) + rng.normal(0, 0.05, (n, layout.NP))
+    # the world on (sim/world.py), in a wind profile of the dispersions' range
+    ps[:, layout.AERO_ON] = 1.0
+    ps[:, layout.LANDER_WIND_L] = rng.normal(0, 10, (n, 2))
+    ps[:, layout.WIND_LAYER_M] = rng.uniform(100, 500, n)
+    ps[:, layout.ROUGHNESS_M] = rng.uniform(1e-3, 0.03, n)
     a = plant.outputs(xs, us, ps).xdot
     b = Plant(vehicle, "casadi").outputs(xs, us, ps).xdot
     out.append(CheckResult("twin vs symbolic: max rel. difference",

@@ -19,6 +19,8 @@ from pathlib import Path
 from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError, bounded, nonnegative, positive
 
+from .world import World
+
 SCENARIO_DIR = Path(__file__).parent / "data" / "scenarios"
 Vec3 = tuple[float, float, float]
 MAX_TILT_DEFAULT_RAD = math.radians(25.0)
@@ -100,6 +102,9 @@ class Scenario:
     """[rad/s] rate limit of the reference's thrust direction (3-DoF)."""
     thrust_rate_max_N_s: float = nonnegative(0.0)
     """[N/s] rate limit of the reference's thrust."""
+    world: World = World()
+    """The ``[world]`` table: which physical effects the landing flies with
+    (:class:`sim.world.World`; default none of them, the paper's vacuum after separation)."""
 
     def __post_init__(self) -> None:
         if self.start_mode not in (1, 6, 8):

@@ -2,10 +2,11 @@
 
 Transcription: multiple shooting on ``nodes`` intervals (free final time), ``substeps`` RK4 steps
 (:func:`dynamics.rk4_step_function`) per interval of :func:`drives_as_states`, the equations of
-:func:`dynamics.rigid_body_6dof` with the nominal dispersion parameters in which the TCD, TCC1
-and TCC2 shaft angles are integrators of their rates. Controls, held over each interval: the
-three drive rates within the drives' true rate limit (``drive_rate_max_rad_s``, 60 deg/s) and
-the eight LTE levels within [0, 1]; the engine is on.
+:func:`dynamics.rigid_body_6dof` with the nominal dispersion parameters in the scenario's world
+(:func:`sim.world.world_parameters`: the lander's drag and wind when its ``[world]`` switches them
+on), in which the TCD, TCC1 and TCC2 shaft angles are integrators of their rates. Controls,
+held over each interval: the three drive rates within the drives' true rate limit
+(``drive_rate_max_rad_s``, 60 deg/s) and the eight LTE levels within [0, 1]; the engine is on.
 
 The drive lag is not a constraint of the optimiser: the plant's drive, ``dDel/dt =
 clip((cmd - Del) / tau, -rate_max, rate_max)``, follows any rate within the limit exactly when
@@ -41,6 +42,7 @@ from marsbrake.dynamics import (
     tilted_attitude,
 )
 from marsbrake.dynamics.frames import quat_multiply
+from marsbrake.sim.world import world_parameters
 from marsbrake.tomlio import ConfigError
 
 from .ipopt_3dof import IPOPT_OPTIONS, ReferenceSolution, failed_reference, solve_3dof
@@ -115,7 +117,8 @@ class Ipopt6Dof:
         self.problem, self.nodes, self.substeps = problem, nodes, substeps
         sc, eng = problem.scenario, vp.engine
         n, nx, nu = nodes, N_LANDER, 11
-        step = rk4_step_function(drives_as_states(vp, layout.NOMINAL_P), substeps)
+        p_world = world_parameters(layout.NOMINAL_P.copy(), sc.world, sc.v0_m_s[:2])
+        step = rk4_step_function(drives_as_states(vp, p_world), substeps)
         lo, hi = tf_bounds(problem)
         sk = characteristic_scales(problem)
         L, V = sk["length_m"], sk["speed_m_s"]
@@ -133,7 +136,7 @@ class Ipopt6Dof:
         X = ca.reshape(w[1:1 + nX], nx, n + 1) * ca.repmat(ca.DM(xs), 1, n + 1)
         U = ca.reshape(w[1 + nX:], nu, n) * ca.repmat(ca.DM(us), 1, n)
         dt = tf / n
-        p = ca.DM(layout.NOMINAL_P)
+        p = ca.DM(p_world)
         g, lbg, ubg = [], [], []
 
         def add(expr, lb, ub):

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from marsbrake.dynamics import Plant, layout, point_mass_3dof
+from marsbrake.sim.world import world_parameters
 
 from .ipopt_3dof import ReferenceSolution
 from .ipopt_6dof import full_input
@@ -99,6 +100,8 @@ def resimulate(problem: DescentProblem, ref: ReferenceSolution, refine: int = 4
                   math.ceil(20.0 * dt / eng.drive_lag_s))
         h = dt / sub  # <= lag / 20: the held commands then follow the continuous law
         drives = range(layout.TCD, layout.TCD + 3)
+        sc = problem.scenario
+        p = world_parameters(layout.NOMINAL_P.copy(), sc.world, sc.v0_m_s[:2])  # the NLP's
         x = ref.states[0].copy()
         out = [x]
         for k, u in enumerate(full_input(ref.controls)):
@@ -107,7 +110,7 @@ def resimulate(problem: DescentProblem, ref: ReferenceSolution, refine: int = 4
                 for i, d in enumerate(drives):
                     u[i] = drive_command(x[d], target[i] - x[d], h, eng.drive_lag_s,
                                          eng.drive_rate_max_rad_s)
-                x = plant.step(x, u, layout.NOMINAL_P, h, 1)[0]
+                x = plant.step(x, u, p, h, 1)[0]
             out.append(x)
         states = np.array(out)
         rs, vs, ms = layout.R_L, layout.V_L, layout.MASS

@@ -11,8 +11,10 @@ Mapping of the dispersion quantities (``sim/data/dispersions.toml``):
 * separation envelope, body rates, navigation attitude error, ground slope -> the scenario; the
   start is under the parachute (ip = 6), 5 s of descent above the engine-start forecast height
   of the gain set, so that the forecast sets the separation height;
-* centre-of-mass offset, thrust, Isp, inertia and lag factors, a stuck LTE, a weak chamber ->
-  the plant's dispersion vector ``p``; mass factor -> separation mass (same propellant load);
+* centre-of-mass offset, thrust, Isp, inertia and lag factors, a stuck LTE, a weak chamber,
+  the atmosphere's density factors and the wind's surface layer -> the plant's dispersion vector
+  ``p``; mass factor -> separation mass (same propellant load); the config's world -> the
+  scenario's ``[world]`` (:mod:`sim.world`: the lander's wind is the case's drift);
 * IMU biases, per-axis scale factors, noise scales and DVDM noise scales -> the sensor models.
 
 The gains, vehicle and sensors are the config's own objects (identity by content); the only
@@ -41,6 +43,7 @@ from ..navigation_error import navigation_error_at_contact
 from ..outcome import CaseOutcome, make_outcome
 from ..report import NonFiniteStateError
 from ..scenario import Scenario
+from ..world import World
 from .config import CampaignConfig
 from .faults import FaultDraw, draw_faults
 
@@ -85,8 +88,8 @@ def start_height_m(gains: GainSet, vertical_speed_m_s: float,
 
 
 def case_scenario(case_id: int, d: dict, gains: GainSet,
-                  config_withdrawal_m: float = 80.0) -> Scenario:
-    """Return the scenario of a dispersion sample ``d``."""
+                  config_withdrawal_m: float = 80.0, world: World = World()) -> Scenario:
+    """Return the scenario of a dispersion sample ``d`` in ``world``."""
     vr, vh = float(d["vertical_speed_m_s"]), float(d["horizontal_speed_m_s"])
     az = float(d["horizontal_azimuth_rad"])
     return Scenario(
@@ -97,12 +100,12 @@ def case_scenario(case_id: int, d: dict, gains: GainSet,
         cm_offset_B_m=tuple(map(float, d["cm_offset_B_m"])),
         ground_slope_rad=float(d["ground_slope_rad"]),
         ground_slope_azimuth_rad=float(d["ground_slope_azimuth_rad"]) + math.pi,  # downhill
-        withdrawal_min_m=config_withdrawal_m,
+        withdrawal_min_m=config_withdrawal_m, world=world,
     )
 
 
 def plant_parameters(d: dict, faults: FaultDraw) -> np.ndarray:
-    """(24,) plant dispersion vector of a sample and its faults."""
+    """(NP,) plant dispersion vector of a sample and its faults."""
     p = layout.NOMINAL_P.copy()
     p[layout.CM_OFFSET_B] = d["cm_offset_B_m"]
     p[layout.THRUST_SCALE] = d["thrust_scale"]
@@ -110,6 +113,10 @@ def plant_parameters(d: dict, faults: FaultDraw) -> np.ndarray:
     p[layout.INERTIA_SCALE] = d["inertia_scale"]
     p[layout.DRIVE_LAG_SCALE] = d["drive_lag_scale"]
     p[layout.THRUST_LAG_SCALE] = d["thrust_lag_scale"]
+    p[layout.DENSITY_SCALE] = d["surface_density_scale"]
+    p[layout.SCALE_HEIGHT_SCALE] = d["scale_height_scale"]
+    p[layout.WIND_LAYER_M] = d["wind_layer_height_m"]
+    p[layout.ROUGHNESS_M] = d["wind_roughness_m"]
     if faults.lte_stuck >= 0:
         p[layout.LTE_SCALE.start + faults.lte_stuck] = 0.0
     if faults.weak_chamber >= 0:
@@ -144,7 +151,7 @@ def case_inputs(config: CampaignConfig, case_id: int) -> tuple[Scenario, dict, F
     gens = config.generators(case_id)
     d = config.dispersions.sample(gens.dispersions)
     faults = draw_faults(config.faults, gens.faults) if config.faults else FaultDraw.none()
-    scenario = case_scenario(case_id, d, gains, config.limits.withdrawal_min_m)
+    scenario = case_scenario(case_id, d, gains, config.limits.withdrawal_min_m, config.world)
     kwargs = dict(gains=gains, vehicle=vehicle, sensors=case_sensors(sensors, d),
                   nav_config=config.navigation,
                   p=plant_parameters(d, faults), faults=faults, rng=gens.noise, plant=plant,

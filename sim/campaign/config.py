@@ -30,6 +30,7 @@ from marsbrake.tomlio import ConfigError
 
 from ..code_digest import code_digest
 from ..outcome import TouchdownLimits
+from ..world import World
 from .dispersions import Dispersions, dispersions_from_text, load_dispersions
 from .faults import parse_faults
 from .seeds import SEARCH, SEED_MAX, STREAMS, CaseGenerators, case_generators
@@ -64,6 +65,8 @@ class CampaignConfig:
         Cases per task; does not change the results and is not part of the identity.
     limits
         The touchdown limits the cases are judged against.
+    world
+        The physical effects the cases fly with (:class:`sim.world.World`; default none).
     """
 
     n: int
@@ -78,6 +81,7 @@ class CampaignConfig:
     chunk_size: int = 16
     limits: TouchdownLimits = field(default_factory=TouchdownLimits)
     stream: str = SEARCH
+    world: World = World()
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("n", 1, N_MAX), ("seed", 0, SEED_MAX), ("chunk_size", 1, N_MAX)):
@@ -89,7 +93,7 @@ class CampaignConfig:
         for name, cls in (("gains", GainSet), ("vehicle", VehicleParams),
                           ("sensors", SensorParams), ("navigation", NavigationConfig),
                           ("dispersions", Dispersions),
-                          ("limits", TouchdownLimits)):
+                          ("limits", TouchdownLimits), ("world", World)):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(name, f"must be a {cls.__name__} object, got "
                                   f"{type(getattr(self, name)).__name__}")
@@ -125,6 +129,7 @@ class CampaignConfig:
         return {"n": self.n, "seed": self.seed, "stream": self.stream,
                 "faults": list(self.faults), "case_model": self.case_model,
                 "chunk_size": self.chunk_size, "limits": dataclasses.asdict(self.limits),
+                "world": dataclasses.asdict(self.world),
                 **{f"{k}_toml": v for k, v in self.texts.items()}}
 
     @classmethod
@@ -151,7 +156,8 @@ class CampaignConfig:
                 case_model=data.get("case_model", "closed-loop"),
                 chunk_size=data.get("chunk_size", 16), stream=data.get("stream", SEARCH),
                 limits=tomlio.from_dict(TouchdownLimits, data.get("limits", {}), "limits.",
-                                        si=True))
+                                        si=True),
+                world=tomlio.from_dict(World, data.get("world", {}), "world.", si=True))
         except KeyError as exc:
             raise ConfigError(f"config.{exc.args[0]}", "missing in the stored campaign") from None
         except TypeError as exc:
@@ -161,7 +167,7 @@ class CampaignConfig:
 def config_hash(config: CampaignConfig) -> str:
     """Return the SHA-256 of what decides the results (never a path, never the chunk size).
 
-    That is n, seed stream and seed, faults, case model, limits, the canonical text of the
+    That is n, seed stream and seed, faults, case model, limits, world, the canonical text of the
     gains, vehicle, sensors, navigation settings and dispersions, and the code digest.
     """
     return config.hash

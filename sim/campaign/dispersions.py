@@ -80,6 +80,11 @@ QUANTITIES: dict[str, int] = {
     "thrust_lag_scale": 1,           # [-] factor on the thrust lag
     "ground_slope_rad": 1,           # [rad] ground slope
     "ground_slope_azimuth_rad": 1,   # [rad] downhill direction in the landing frame
+    # the world (sim/world.py): used only when a scenario's [world] switches the effect on
+    "surface_density_scale": 1,      # [-] factor on the vehicle file's surface density
+    "scale_height_scale": 1,         # [-] factor on the vehicle file's density scale height
+    "wind_layer_height_m": 1,        # [m] top of the logarithmic surface layer of the wind
+    "wind_roughness_m": 1,           # [m] roughness length z0 of that layer
 }
 _DEG = math.pi / 180.0
 _TURN = 2.0 * math.pi
@@ -107,6 +112,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "thrust_lag_scale": (0.1, 5.0),
     "ground_slope_rad": (0.0, 30.0 * _DEG),
     "ground_slope_azimuth_rad": (-_TURN, 2.0 * _TURN),
+    "surface_density_scale": (0.5, 1.5),
+    "scale_height_scale": (0.5, 1.5),
+    "wind_layer_height_m": (10.0, 5000.0),        # above every roughness length
+    "wind_roughness_m": (1.0e-5, 0.5),
 }
 DISTRIBUTIONS = ("constant", "normal", "uniform")
 DIRECTIONS = ("none", "radial", "sphere")

@@ -70,6 +70,13 @@ def random_cases(vehicle, n, seed):
     p[:, layout.WIND_L] = rng.normal(0, 5, (n, 3))
     p[:, layout.GROUND_GRADIENT] = rng.uniform(-0.27, 0.27, (n, 2))  # slopes to 15 deg and more
     p[:, layout.GROUND_CONTACT] = 1.0
+    # the lander's aerodynamics and mean wind on in most cases (every term of the model)
+    p[:, layout.AERO_ON] = rng.integers(0, 4, n) != 0
+    p[:, layout.DENSITY_SCALE] = rng.uniform(0.8, 1.2, n)
+    p[:, layout.SCALE_HEIGHT_SCALE] = rng.uniform(0.9, 1.1, n)
+    p[:, layout.LANDER_WIND_L] = rng.normal(0, 8, (n, 2))
+    p[:, layout.WIND_LAYER_M] = rng.uniform(100, 500, n)
+    p[:, layout.ROUGHNESS_M] = rng.uniform(1e-4, 0.03, n)
     return x, u, p
 
 
@@ -88,6 +95,36 @@ def test_twin_equals_symbolic_model(vehicle, plant):
     attached = u[:, layout.RISER_ATTACHED] == 1
     assert taut.sum() >= 30 and (attached & ~taut).sum() >= 30
     assert (a.foot_normal_N > 0).sum() >= 100 and (a.foot_normal_N == 0).sum() >= 100
+    assert (p[:, layout.AERO_ON] == 1).sum() >= 200 and (p[:, layout.AERO_ON] == 0).sum() >= 30
+
+
+def test_twin_equals_symbolic_model_aloft_with_the_world_on(vehicle, plant):
+    """Every term on, from the ground to 1500 m: below the roughness length, inside the
+    logarithmic surface layer and above its top (the wind's three branches), at speeds of the
+    separation envelope and offsets of the centre of mass."""
+    x, u, p = random_cases(vehicle, 300, seed=23)
+    hr = np.random.default_rng(9)
+    x[:, 2] = np.concatenate([hr.uniform(0, 0.02, 100), hr.uniform(0.02, 500.0, 100),
+                              hr.uniform(500.0, 1500.0, 100)])
+    x[:, layout.V_L] = np.random.default_rng(4).uniform(-65, 25, (300, 3))
+    u[:, layout.RISER_ATTACHED] = 0.0
+    p[:, layout.AERO_ON] = 1.0
+    p[:, layout.CM_OFFSET_B] = np.random.default_rng(6).uniform(-0.05, 0.05, (300, 3))
+    ref = Plant(vehicle, backend="casadi")
+    a, b = plant.outputs(x, u, p), ref.outputs(x, u, p)
+    for name in ("xdot", "f_B"):
+        va, vb = getattr(a, name), getattr(b, name)
+        assert np.all(np.abs(va - vb) <= EXPECTED["twin_rel_tol"] * (1 + np.abs(vb))), name
+    sa, sb = plant.step(x, u, p, 0.01, substeps=2), ref.step(x, u, p, 0.01, substeps=2)
+    assert np.all(np.abs(sa - sb) <= EXPECTED["twin_rel_tol"] * (1 + np.abs(sb)))
+    # the terms were active: the drag is a few hundred N, its moment not zero
+    p_off = p.copy()
+    p_off[:, layout.AERO_ON] = 0.0
+    c = plant.outputs(x, u, p_off)
+    drag_N = np.linalg.norm((a.f_B - c.f_B) * x[:, [layout.MASS]], axis=1)
+    assert np.median(drag_N) > 50.0
+    assert np.abs(a.xdot[:, layout.W_B] - c.xdot[:, layout.W_B]).max() > 1e-3
+
 
 
 def test_detached_above_ground_is_the_free_flying_model(vehicle, plant):

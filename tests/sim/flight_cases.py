@@ -36,6 +36,7 @@ from marsbrake.gnc.quaternion import tilt_program
 from marsbrake.sim.campaign.faults import FaultDraw
 from marsbrake.sim.flight import fly, fly_packed, pack_case
 from marsbrake.sim.scenario import load_scenario
+from marsbrake.sim.world import World
 
 GAINS, VEHICLE, SENSORS = load_gains(), load_vehicle(), load_sensors()
 PLANT = Plant(VEHICLE)
@@ -173,6 +174,9 @@ def _cases() -> dict[str, Callable[[], dict[str, np.ndarray]]]:
     slow_roll = dataclasses.replace(sep, body_rate_B_rad_s=(0.02, 0.05, 0.0))
     return {
         "paper-worst": lambda: _flight(WORST),
+        # the lander's drag and its sheared wind, under the parachute, free and on the legs
+        "world-aerodynamics-and-wind": lambda: _flight(dataclasses.replace(
+            WORST, world=World(aerodynamics=True, wind=True))),
         "paper-withdrawal": lambda: _flight(load_scenario("paper-withdrawal")),
         "scalar-paper-worst": lambda: _flight(WORST, nav=SCALAR),
         "scalar-dvdm-beam-lost": lambda: _flight(sep, nav=SCALAR, faults=FaultDraw(

@@ -101,6 +101,10 @@ def test_every_case_reaches_its_branch(compiled):
     for name, status in EXPECTED["statuses"].items():
         assert compiled[f"{name}/result"][flight.R_STATUS] == status, name
     assert len(tm("longer-than-first-noise")) > flight.NOISE_CYCLES
+    # the world's terms acted: the same start and noise as paper-worst, another landing
+    world, vacuum = compiled["world-aerodynamics-and-wind/result"], compiled["paper-worst/result"]
+    assert not np.array_equal(world, vacuum, equal_nan=True)
+    assert world[flight.R_X_CONTACT + 13] != vacuum[flight.R_X_CONTACT + 13]  # the fuel
 
 
 def test_negated_navigation_quaternion_is_the_same_flight(compiled):

@@ -1,0 +1,61 @@
+"""The lander's aerodynamic load in the compiled plant (:mod:`dynamics.plant`), written out by hand.
+
+The same terms as :func:`dynamics.rigid_body.aerodynamic_loads` (docs/design.md, "The world"):
+
+* the air: an exponential atmosphere over the landing site, ``rho(z) = rho_0 k_rho
+  exp(-z / (H k_H))`` with the vehicle file's ``rho_0`` and ``H`` and the case's factors;
+* the mean wind: horizontal, ``wind_L(h) = s(h) w_ref`` with the logarithmic surface-layer
+  profile ``s(h) = ln(h_c / z0) / ln(h_top / z0)``, ``h_c = clip(h, z0, h_top)``, of the height
+  ``h`` above the ground plane: zero at the roughness length ``z0``, the reference wind ``w_ref``
+  at and above the layer's top ``h_top``;
+* the drag: ``F_L = -on 1/2 rho Cd A |v_rel| v_rel`` against ``v_rel = v_L - wind_L(h)`` (the
+  centre of mass's velocity; the rotation's ``w x r`` at the centre of pressure is left out),
+  acting at the centre of pressure on X_b, whose moment about the dispersed centre of mass is
+  ``(x_cp - cm) x F_B``.
+
+It returns plain floats (no allocation in the plant's inner loop) and costs one comparison when
+the aerodynamics are off (``p[AERO_ON] == 0``: the nominal model).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from .plant_loads import _torque_of
+
+# indices of the aerodynamic constants in the plant's constant vector (``plant.pack_constants``)
+_CDA, _X_CP, _RHO0, _SCALE_H = 89, 90, 91, 92
+_NC_AERO = 93
+"""Length of the constant vector with the aerodynamic constants (the last ones)."""
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def wind_fraction(h_m, top_m, z0_m):
+    """[-] the log-law fraction ``s(h)`` of the reference wind at height ``h_m`` above ground."""
+    hc = min(max(h_m, z0_m), top_m)
+    return math.log(hc / z0_m) / math.log(top_m / z0_m)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def density_kg_m3(z_m, p, c):
+    """[kg/m^3] the case's air density at height ``z_m`` over the landing site."""
+    return c[_RHO0] * p[33] * math.exp(-z_m / (c[_SCALE_H] * p[34]))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Aerodynamic load on the lander: (force in L (3), torque in B (3)); zero when off."""
+    on = p[32]
+    if on == 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    h = x[2] - p[28] * x[0] - p[29] * x[1]
+    s = wind_fraction(h, p[37], p[38])
+    vrx, vry, vrz = x[3] - s * p[35], x[4] - s * p[36], x[5]
+    speed = math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
+    k = on * 0.5 * density_kg_m3(x[2], p, c) * c[_CDA] * speed
+    fx, fy, fz = -k * vrx, -k * vry, -k * vrz
+    tx, ty, tz = _torque_of(c[_X_CP] - p[0], -p[1], -p[2], fx, fy, fz, r00, r01, r02, r10, r11,
+                            r12, r20, r21, r22)
+    return fx, fy, fz, tx, ty, tz

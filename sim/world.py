@@ -1,0 +1,70 @@
+"""The world a landing flies in: one switch per physical effect of the plant.
+
+docs/design.md, "The world": each effect is a term of the one model (the CasADi equations and
+their numba twin), switched per scenario by its ``[world]`` table, so that a study can show what
+each one costs by flying with it and without it::
+
+    [world]
+    aerodynamics = true   # the lander's own drag after separation (dynamics/plant_aero.py)
+    wind = true           # the mean wind with its surface-layer shear, on that drag
+
+Both are off by default: the default world is the vacuum flight of the paper's model, so every
+committed result stays the one it is (turning them on by default re-flies them all). The
+switches become plant parameters here (:func:`world_parameters`); the values the effects use --
+the vehicle file's ``[aerodynamics]`` and ``[mars]`` tables, the case's density factors and wind
+profile -- come from the vehicle file and the dispersions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from marsbrake.dynamics import layout
+from marsbrake.tomlio import ConfigError
+
+
+@dataclass(frozen=True)
+class World:
+    """Which physical effects of the plant a landing flies with (all off: the default world)."""
+
+    aerodynamics: bool = False
+    """The lander's own drag after separation (under the parachute too: it is the lander's, not
+    the canopy's), in the exponential atmosphere of the vehicle file."""
+    wind: bool = False
+    """The mean wind on the lander's aerodynamics: the canopy's wind (the scenario's drift) at and
+    above the top of the surface layer, logarithmic shear below it (the case's layer height and
+    roughness). Needs ``aerodynamics``: the wind acts on the lander through its drag alone."""
+
+    def __post_init__(self) -> None:
+        for name in ("aerodynamics", "wind"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"world.{name}", "must be true or false")
+        if self.wind and not self.aerodynamics:
+            raise ConfigError("world.wind", "acts through the lander's aerodynamics: needs "
+                              "world.aerodynamics = true")
+
+    @property
+    def label(self) -> str:
+        """Short name of the effects on (``vacuum`` when none), for tables."""
+        on = [name for name in ("aerodynamics", "wind") if getattr(self, name)]
+        return "+".join(on) or "vacuum"
+
+
+def world_parameters(p: np.ndarray, world: World, wind_L_m_s) -> np.ndarray:
+    """Set the world's switches in the plant parameters ``p`` (..., NP), in place; returns ``p``.
+
+    Parameters
+    ----------
+    p
+        Plant parameters; their density factors and wind profile (layer top, roughness) are the
+        case's and are kept.
+    world
+        The switches.
+    wind_L_m_s
+        [m/s] (x, y) the wind at and above the top of the surface layer: the canopy's wind.
+    """
+    p[..., layout.AERO_ON] = 1.0 if world.aerodynamics else 0.0
+    p[..., layout.LANDER_WIND_L] = tuple(wind_L_m_s[:2]) if world.wind else (0.0, 0.0)
+    return p

@@ -1,0 +1,134 @@
+"""The world's switches: the scenario's ``[world]`` table, the campaign's world, bad input.
+
+docs/design.md, "The world": each effect is switchable per scenario and off by default; a
+scenario, vehicle or dispersion file that breaks a rule exits 2 with one line naming the key.
+The physics of each term is tested against its closed form in
+``tests/dynamics/test_aerodynamics.py``.
+"""
+
+import dataclasses
+import tomllib
+
+import numpy as np
+import pytest
+
+from marsbrake import tomlio
+from marsbrake.dynamics import layout, load_vehicle
+from marsbrake.dynamics.terrain import Terrain
+from marsbrake.sim.campaign import CampaignConfig
+from marsbrake.sim.campaign.case import case_inputs
+from marsbrake.sim.campaign.dispersions import DEFAULT_DISPERSIONS, load_dispersions
+from marsbrake.sim.flight import flight_parameters, fly
+from marsbrake.sim.scenario import SCENARIO_DIR, builtin_scenarios, load_scenario
+from marsbrake.sim.world import World
+from marsbrake.studies.cli import main
+
+EXPECTED = {
+    "exit_bad_input": 2,
+    # sim/data/dispersions.toml: the world's entries (each sourced there)
+    "surface_density_scale": (0.8, 1.2),
+    "scale_height_scale": (0.9, 1.1),
+    "wind_layer_height_m": (100.0, 500.0),
+    "wind_roughness_m": (0.001, 0.03),
+}
+
+
+def scenario_variant(tmp_path, world):
+    data = tomllib.loads((SCENARIO_DIR / "paper-worst.toml").read_text())
+    data["world"] = world
+    path = tmp_path / "sc.toml"
+    path.write_text(tomlio.dumps_table(data))
+    return str(path)
+
+
+def test_every_builtin_scenario_flies_the_default_world():
+    for name in builtin_scenarios():
+        assert load_scenario(name).world == World(), name
+    assert World().label == "vacuum"
+
+
+@pytest.mark.parametrize("world, key, rule", [
+    ({"aerodynamics": True, "gusts": True}, "world.gusts", "unknown key"),
+    ({"aerodynamics": False, "wind": True}, "world.wind", "needs world.aerodynamics"),
+    ({"aerodynamics": 1}, "world.aerodynamics", "true or false"),
+])
+def test_bad_world_table_exits_2(tmp_path, capsys, world, key, rule):
+    assert main(["simulate", "--scenario", scenario_variant(tmp_path, world)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err and rule in err, err
+
+
+def test_world_table_sets_the_plant_parameters(tmp_path):
+    sc = load_scenario(scenario_variant(tmp_path, {"aerodynamics": True, "wind": True}))
+    assert sc.world == World(aerodynamics=True, wind=True)
+    vehicle = load_vehicle()
+    terrain = Terrain(0.0, 0.0)
+    p = flight_parameters(layout.NOMINAL_P, sc, vehicle, 1500.0, terrain)[0]
+    assert p[layout.AERO_ON] == 1.0
+    assert tuple(p[layout.LANDER_WIND_L]) == sc.v0_m_s[:2]  # the canopy's wind aloft
+    assert tuple(p[layout.WIND_L]) == (*sc.v0_m_s[:2], 0.0)
+    off = flight_parameters(layout.NOMINAL_P, dataclasses.replace(sc, world=World()), vehicle,
+                            1500.0, terrain)[0]
+    assert off[layout.AERO_ON] == 0.0 and np.all(off[layout.LANDER_WIND_L] == 0.0)
+
+
+def _dispersion_variant(tmp_path, table, key, value):
+    data = tomlio.read_table(DEFAULT_DISPERSIONS)
+    data[table][key] = value
+    path = tmp_path / "d.toml"
+    path.write_text(tomlio.dumps_table(data))
+    return str(path)
+
+
+@pytest.mark.parametrize("table, key, value", [
+    ("surface_density_scale", "low", 0.1),
+    ("scale_height_scale", "high", 3.0),
+    ("wind_roughness_m", "high", 1.0),
+    ("wind_layer_height_m", "low", -5.0),
+])
+def test_bad_world_dispersion_exits_2(tmp_path, capsys, table, key, value):
+    path = _dispersion_variant(tmp_path, table, key, value)
+    assert main(["montecarlo", "--selftest", "--n", "4", "--dispersions", path]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{table}.{key}" in err
+    assert "plausible range" in err
+
+
+def test_world_dispersions_are_drawn_and_reach_the_plant():
+    d = load_dispersions()
+    rng = np.random.default_rng(7)
+    draws = [d.sample(rng) for _ in range(400)]
+    for name in ("surface_density_scale", "scale_height_scale", "wind_layer_height_m",
+                 "wind_roughness_m"):
+        values = np.array([s[name] for s in draws])
+        lo, hi = EXPECTED[name]
+        assert lo <= values.min() and values.max() <= hi and values.std() > 0, name
+    config = CampaignConfig(n=2, seed=3, world=World(aerodynamics=True, wind=True))
+    scenario, kwargs, _ = case_inputs(config, 1)
+    assert scenario.world == config.world
+    p = kwargs["p"]
+    sample = config.dispersions.sample(config.generators(1).dispersions)
+    assert p[layout.DENSITY_SCALE] == sample["surface_density_scale"]
+    assert p[layout.WIND_LAYER_M] == sample["wind_layer_height_m"]
+    assert p[layout.ROUGHNESS_M] == sample["wind_roughness_m"]
+
+
+def test_the_world_is_part_of_a_campaigns_identity():
+    off = CampaignConfig(n=2, seed=3)
+    on = CampaignConfig(n=2, seed=3, world=World(aerodynamics=True))
+    assert off.hash != on.hash
+    assert CampaignConfig.from_dict(on.to_dict()) == on
+    assert CampaignConfig.from_dict(off.to_dict()).world == World()
+
+
+def test_the_world_changes_the_landing_and_off_changes_nothing():
+    """From separation at 640 m: the drag slows the descent before the engine starts, so the
+    world-on landing differs; the default world is the vacuum landing to the bit."""
+    sc = load_scenario("paper-worst").with_state(height_m=640.0, start_mode=8)
+    vacuum = fly(sc, record=False)
+    default = fly(dataclasses.replace(sc, world=World()), record=False)
+    assert np.array_equal(vacuum.x_final, default.x_final)
+    world = fly(dataclasses.replace(sc, world=World(aerodynamics=True, wind=True)),
+                record=False)
+    assert world.report.fuel_kg != vacuum.report.fuel_kg
+    assert not np.array_equal(world.x_final, vacuum.x_final)
