@@ -81,11 +81,20 @@ def _clip(v, lo, hi):
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(x, u, p, c, xdot, aux):
-    """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3]."""
+    """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3].
+
+    The external loads: the riser, the legs and the lander's aerodynamics
+    (:func:`dynamics.plant_aero.aero_loads`, when ``p[AERO_ON]`` is not zero). In free flight
+    the derivative is :func:`_rhs_aero`'s or, in vacuum, :func:`_rhs_free`'s, whose inlined
+    copies stay free of the load code (the vacuum flight costs what it did before the world).
+    """
     riser = u[12] != 0.0
     legs = p[30] != 0.0 and _near_ground(x, p, c)
-    if not (riser or legs):  # free flight: the loads are exactly zero
-        _rhs_free(x, u, p, c, xdot, aux)
+    if not (riser or legs):  # free flight: the aerodynamic load alone, or no load at all
+        if p[32] != 0.0:
+            _rhs_aero(x, u, p, c, xdot, aux)
+        else:
+            _rhs_free(x, u, p, c, xdot, aux)
         return
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     rfx = rfy = rfz = rtx = rty = rtz = 0.0
@@ -96,14 +105,27 @@ def _rhs(x, u, p, c, xdot, aux):
     if legs:  # (xdot is not written by _legs)
         lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
                                              r22, xdot, False)
-    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
-              rtz + ltz, rfx, rfy, rfz)
+    afx = afy = afz = atx = aty = atz = 0.0
+    if p[32] != 0.0:
+        afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20,
+                                                  r21, r22)
+    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx + afx, rfy + lfy + afy, rfz + lfz + afz,
+              rtx + ltx + atx, rty + lty + aty, rtz + ltz + atz, rfx, rfy, rfz)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_free(x, u, p, c, xdot, aux):
-    """:func:`_rhs` with the riser detached and every foot off the ground (no load terms)."""
+    """:func:`_rhs` with the riser detached, every foot off the ground and no aerodynamics."""
     _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rhs_aero(x, u, p, c, xdot, aux):
+    """:func:`_rhs` with the riser detached and every foot off the ground: the aerodynamics."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
+    afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
+                                              r22)
+    _rhs_core(x, u, p, c, xdot, aux, afx, afy, afz, atx, aty, atz, 0.0, 0.0, 0.0)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -111,9 +133,7 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     """Compute :func:`_rhs` given the external loads.
 
     ``el``: force on the lander in L, ``et``: its torque in B, ``rf``: the riser's part of
-    ``el`` (whose reaction acts on the canopy). The lander's aerodynamic load
-    (:func:`dynamics.plant_aero.aero_loads`, zero unless ``p[AERO_ON]``) is added here, so that
-    every path of the plant (free flight, riser, legs) carries it.
+    ``el`` (whose reaction acts on the canopy).
     """
     thrust = x[17]
     shift = _clip(thrust / (0.5 * c[_PMIN]), 0.0, 1.0) * c[_TCC_SHIFT]
@@ -154,11 +174,6 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     wx, wy, wz = x[10], x[11], x[12]
     # R_LB, the same unnormalised formula as frames.dcm_from_quat
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
-    if p[32] != 0.0:
-        afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20,
-                                                  r21, r22)
-        elx, ely, elz = elx + afx, ely + afy, elz + afz
-        etx, ety, etz = etx + atx, ety + aty, etz + atz
     ebx = r00 * elx + r10 * ely + r20 * elz
     eby = r01 * elx + r11 * ely + r21 * elz
     ebz = r02 * elx + r12 * ely + r22 * elz
@@ -251,8 +266,11 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1_given, k1, k2, k3, k4, z, aux):
     h = dt / substeps
     for step in range(substeps):
         given = k1_given and step == 0
-        if _free_over(xi, u, p, c, h):  # then _rhs is _rhs_free, number for number
-            _rk4_free(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
+        if _free_over(xi, u, p, c, h):  # then _rhs is _rhs_free or _rhs_aero, number for number
+            if p[32] != 0.0:
+                _rk4_aero(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
+            else:
+                _rk4_free(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
             continue
         if not given:
             _rhs(xi, u, p, c, k1, aux)
@@ -287,6 +305,28 @@ def _rk4_free(xi, u, p, c, h, k1_given, k1, k2, k3, k4, z, aux):
     for k in range(nx):
         z[k] = xi[k] + h * k3[k]
     _rhs_free(z, u, p, c, k4, aux)
+    for k in range(nx):
+        xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rk4_aero(xi, u, p, c, h, k1_given, k1, k2, k3, k4, z, aux):
+    """One RK4 step of ``h`` in place with :func:`_rhs_aero` (free flight in air).
+
+    ``k1_given``: as :func:`_rk4_inplace`.
+    """
+    nx = xi.shape[0]
+    if not k1_given:
+        _rhs_aero(xi, u, p, c, k1, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k1[k]
+    _rhs_aero(z, u, p, c, k2, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k2[k]
+    _rhs_aero(z, u, p, c, k3, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h * k3[k]
+    _rhs_aero(z, u, p, c, k4, aux)
     for k in range(nx):
         xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
 

@@ -33,9 +33,16 @@ _NC_AERO = 93
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def wind_fraction(h_m, top_m, z0_m):
-    """[-] the log-law fraction ``s(h)`` of the reference wind at height ``h_m`` above ground."""
-    hc = min(max(h_m, z0_m), top_m)
-    return math.log(hc / z0_m) / math.log(top_m / z0_m)
+    """[-] the log-law fraction ``s(h)`` of the reference wind at height ``h_m`` above ground.
+
+    At and above the layer's top it is 1, at and below ``z0`` it is 0: the numbers the formula
+    gives there (``x / x``, ``log(1) / x``), without its logarithms.
+    """
+    if h_m >= top_m:
+        return 1.0
+    if h_m <= z0_m:
+        return 0.0
+    return math.log(h_m / z0_m) / math.log(top_m / z0_m)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -44,14 +51,15 @@ def density_kg_m3(z_m, p, c):
     return c[_RHO0] * p[33] * math.exp(-z_m / (c[_SCALE_H] * p[34]))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Aerodynamic load on the lander: (force in L (3), torque in B (3)); zero when off."""
     on = p[32]
     if on == 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    h = x[2] - p[28] * x[0] - p[29] * x[1]
-    s = wind_fraction(h, p[37], p[38])
+    s = 0.0  # still air: any fraction of no wind is none
+    if p[35] != 0.0 or p[36] != 0.0:
+        s = wind_fraction(x[2] - p[28] * x[0] - p[29] * x[1], p[37], p[38])
     vrx, vry, vrz = x[3] - s * p[35], x[4] - s * p[36], x[5]
     speed = math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
     k = on * 0.5 * density_kg_m3(x[2], p, c) * c[_CDA] * speed

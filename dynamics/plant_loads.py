@@ -143,8 +143,8 @@ def _free_over(xi, u, p, c, h):
     """Return True when no load can act within an RK4 step of ``h`` from ``xi``.
 
     Riser detached, and the CoM further from the ground than any foot reaches, with
-    1 m + 2 |v|_1 h to spare for the step's stages: then :func:`_rhs` is :func:`_rhs_free` at
-    every stage, number for number.
+    1 m + 2 |v|_1 h to spare for the step's stages: then :func:`_rhs` is :func:`_rhs_free` (or,
+    with the aerodynamics on, ``_rhs_aero``) at every stage, number for number.
     """
     if u[12] != 0.0:
         return False

@@ -52,6 +52,28 @@ class World:
         return "+".join(on) or "vacuum"
 
 
+EFFECTS = ("aerodynamics", "wind")
+"""The switches of :class:`World`, in the order of its fields."""
+
+
+def parse_world(text: str, key: str = "--world") -> World:
+    """Return the world of a comma-separated list of effects (``""``: the default world).
+
+    Raises
+    ------
+    ConfigError
+        An unknown effect, or ``wind`` without ``aerodynamics``, naming ``key``.
+    """
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    for name in names:
+        if name not in EFFECTS:
+            raise ConfigError(key, f"unknown effect {name!r} (allowed: {', '.join(EFFECTS)})")
+    try:
+        return World(**{name: True for name in names})
+    except ConfigError as exc:
+        raise ConfigError(key, exc.rule) from None
+
+
 def world_parameters(p: np.ndarray, world: World, wind_L_m_s) -> np.ndarray:
     """Set the world's switches in the plant parameters ``p`` (..., NP), in place; returns ``p``.
 

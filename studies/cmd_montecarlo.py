@@ -36,6 +36,7 @@ from marsbrake.sim.campaign.run import (
     run_campaign,
 )
 from marsbrake.sim.code_digest import code_digest
+from marsbrake.sim.world import parse_world
 from marsbrake.studies import checks
 from marsbrake.studies.cmd_gains import GAINS_HELP, gains_argument
 from marsbrake.studies.errors import Interrupted, UsageError
@@ -44,7 +45,7 @@ from marsbrake.tomlio import atomic_write_text
 DEFAULT_RESULTS = Path("runs") / "montecarlo"
 # options that define a campaign: a resumed campaign takes them from its run directory
 _CONFIG_OPTIONS = ("gains", "vehicle", "navigation", "dispersions", "faults", "n", "seed",
-                   "selftest", "chunk_size")
+                   "selftest", "chunk_size", "world")
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[A-Za-z0-9._\-\[\]:]+:\d{1,5}$")
 WORKERS_MAX = 1024
 
@@ -61,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="dispersion TOML (default: sim/data/dispersions.toml)")
     parser.add_argument("--faults", metavar="LIST",
                         help="comma-separated faults, or 'all' (default: none)")
+    parser.add_argument("--world", metavar="LIST",
+                        help="physical effects on, comma separated: aerodynamics, wind "
+                             "(default: none, the vacuum after separation; sim/world.py)")
     parser.add_argument("--n", type=int, metavar="N",
                         help=f"number of cases, 1..{N_MAX} (default 1000)")
     parser.add_argument("--seed", type=int, metavar="S", help="campaign seed (default 0)")
@@ -110,6 +114,7 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
     if chunk < 1:
         raise UsageError(f"--chunk-size must be >= 1, got {chunk}")
     faults = parse_faults(args.faults)
+    world = parse_world(args.world or "")
     gains = load_gains(gains_argument("--gains", args.gains))
     vehicle = load_vehicle(checks.input_file("--vehicle", args.vehicle))
     nav_path = checks.input_file("--navigation", args.navigation)
@@ -118,7 +123,7 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
     return CampaignConfig(n=n, seed=seed, faults=faults, gains=gains, vehicle=vehicle,
                           navigation=navigation, dispersions=disp,
                           case_model="selftest" if args.selftest else "closed-loop",
-                          chunk_size=min(chunk, n))
+                          chunk_size=min(chunk, n), world=world)
 
 
 def report(result: CampaignResult) -> str:

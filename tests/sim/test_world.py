@@ -6,6 +6,7 @@ The physics of each term is tested against its closed form in
 ``tests/dynamics/test_aerodynamics.py``.
 """
 
+import argparse
 import dataclasses
 import tomllib
 
@@ -21,6 +22,7 @@ from marsbrake.sim.campaign.dispersions import DEFAULT_DISPERSIONS, load_dispers
 from marsbrake.sim.flight import flight_parameters, fly
 from marsbrake.sim.scenario import SCENARIO_DIR, builtin_scenarios, load_scenario
 from marsbrake.sim.world import World
+from marsbrake.studies import cmd_montecarlo
 from marsbrake.studies.cli import main
 
 EXPECTED = {
@@ -132,3 +134,22 @@ def test_the_world_changes_the_landing_and_off_changes_nothing():
                 record=False)
     assert world.report.fuel_kg != vacuum.report.fuel_kg
     assert not np.array_equal(world.x_final, vacuum.x_final)
+
+
+@pytest.mark.parametrize("world, rule", [("gusts", "unknown effect 'gusts'"),
+                                         ("wind", "needs world.aerodynamics")])
+def test_a_bad_world_option_exits_2(tmp_path, capsys, monkeypatch, world, rule):
+    monkeypatch.chdir(tmp_path)
+    assert main(["montecarlo", "--selftest", "--n", "2", "--world", world]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--world" in err and rule in err, err
+    assert not any(tmp_path.iterdir())  # refused before any work
+
+
+def test_the_world_option_reaches_the_campaign():
+    parser = argparse.ArgumentParser()
+    cmd_montecarlo.add_arguments(parser)
+    config = cmd_montecarlo.build_config(parser.parse_args(
+        ["--n", "2", "--world", "aerodynamics, wind"]))
+    assert config.world == World(aerodynamics=True, wind=True)
+    assert cmd_montecarlo.build_config(parser.parse_args(["--n", "2"])).world == World()
