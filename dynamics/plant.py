@@ -105,12 +105,10 @@ def _rhs(x, u, p, c, xdot, aux):
     if legs:  # (xdot is not written by _legs)
         lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
                                              r22, xdot, False)
-    afx = afy = afz = atx = aty = atz = 0.0
+    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
+              rtz + ltz, rfx, rfy, rfz)
     if p[32] != 0.0:
-        afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20,
-                                                  r21, r22)
-    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx + afx, rfy + lfy + afy, rfz + lfz + afz,
-              rtx + ltx + atx, rty + lty + aty, rtz + ltz + atz, rfx, rfy, rfz)
+        _add_aero(x, p, c, xdot, aux)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -122,10 +120,29 @@ def _rhs_free(x, u, p, c, xdot, aux):
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_aero(x, u, p, c, xdot, aux):
     """:func:`_rhs` with the riser detached and every foot off the ground: the aerodynamics."""
+    _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    _add_aero(x, p, c, xdot, aux)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _add_aero(x, p, c, xdot, aux):
+    """Add the aerodynamic load's accelerations to ``xdot`` and its specific force to ``aux``.
+
+    As :func:`dynamics.rigid_body.rigid_body_6dof`: ``F_L / m`` to the acceleration in L,
+    ``M_B / J`` to the body rates' derivative, ``R^T F_L / m`` to the accelerometers' force.
+    """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
-    afx, afy, afz, atx, aty, atz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
-                                              r22)
-    _rhs_core(x, u, p, c, xdot, aux, afx, afy, afz, atx, aty, atz, 0.0, 0.0, 0.0)
+    fx, fy, fz, tx, ty, tz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    inv_m = 1.0 / x[13]
+    xdot[3] += fx * inv_m
+    xdot[4] += fy * inv_m
+    xdot[5] += fz * inv_m
+    xdot[10] += tx / (c[_IXX] * p[17])
+    xdot[11] += ty / (c[_IYY] * p[18])
+    xdot[12] += tz / (c[_IZZ] * p[19])
+    aux[0] += (r00 * fx + r10 * fy + r20 * fz) * inv_m
+    aux[1] += (r01 * fx + r11 * fy + r21 * fz) * inv_m
+    aux[2] += (r02 * fx + r12 * fy + r22 * fz) * inv_m
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")

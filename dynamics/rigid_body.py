@@ -29,9 +29,10 @@ The external loads (:func:`external_loads`) are
 
 With the riser detached and no foot in the ground both are exactly zero: the lander's equations
 are then those of the free-flying model, number for number. The lander's own aerodynamics
-(:func:`aerodynamic_loads`: drag against the air-relative velocity in an exponential atmosphere
-with a logarithmic surface-layer wind, through the centre of pressure) add to the external loads
-when ``p[AERO_ON]`` is not zero; nominally it is (the model of the optimiser is then unchanged).
+(:func:`aerodynamic_loads`: drag ``F_L`` against the air-relative velocity in an exponential
+atmosphere with a logarithmic surface-layer wind, through the centre of pressure) add ``F_L / m``
+to ``dv_L/dt``, ``R^T F_L / m`` to the specific force and their moment to ``M_B`` when
+``p[AERO_ON]`` is not zero; nominally it is (the model of the optimiser is then unchanged).
 """
 
 from __future__ import annotations
@@ -242,19 +243,24 @@ def rigid_body_6dof(vehicle: VehicleParams) -> ca.Function:
     mass = x[L.MASS]
     chamber, force, torque, flow = actuator_forces(vehicle, x, u, p)
     ext_L, ext_torque, acc_c, tension, normals = external_loads(vehicle, x, u, p)
-    aero_L, aero_torque = aerodynamic_loads(vehicle, x, p)
-    ext_L, ext_torque = ext_L + aero_L, ext_torque + aero_torque
     ext_B = _to_body(_dcm(q), [ext_L[i] for i in range(3)])
+    # the aerodynamic load enters in L (its acceleration F_L / m) and, for the accelerometers,
+    # in B (R^T F_L / m): the same for a unit q as through the body force
+    aero_L, aero_torque = aerodynamic_loads(vehicle, x, p)
+    aero_B = _to_body(_dcm(q), [aero_L[i] for i in range(3)])
 
-    f_B = ca.vertcat(*[(force[i] + ext_B[i]) / mass for i in range(3)])
-    a_L = rotate(q, [f_B[i] for i in range(3)])
-    dv = ca.vertcat(a_L[0], a_L[1], a_L[2] - vehicle.mars.gravity_m_s2)
+    f_vac_B = [(force[i] + ext_B[i]) / mass for i in range(3)]
+    a_L = rotate(q, f_vac_B)
+    f_B = ca.vertcat(*[f_vac_B[i] + aero_B[i] / mass for i in range(3)])
+    dv = ca.vertcat(a_L[0] + aero_L[0] / mass, a_L[1] + aero_L[1] / mass,
+                    a_L[2] + aero_L[2] / mass - vehicle.mars.gravity_m_s2)
     dq = ca.vertcat(*quat_multiply(q, (0, w[0], w[1], w[2]))) / 2
 
     inertia = [vehicle.inertia_B_kg_m2[i] * p[L.INERTIA_SCALE][i] for i in range(3)]
     jw = [inertia[i] * w[i] for i in range(3)]
     gyro = _cross(w, jw)
-    dw = ca.vertcat(*[(torque[i] + ext_torque[i] - gyro[i]) / inertia[i] for i in range(3)])
+    dw = ca.vertcat(*[(torque[i] + ext_torque[i] - gyro[i]) / inertia[i]
+                      + aero_torque[i] / inertia[i] for i in range(3)])
 
     limits = (
         (eng.tcd_angle_min_rad, eng.tcd_angle_max_rad),
