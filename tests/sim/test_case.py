@@ -59,10 +59,16 @@ def test_t_max_has_a_floor_from_the_drift_to_null():
 def test_faults_reach_the_plant():
     f = dataclasses.replace(FaultDraw.none(), lte_stuck=3, weak_chamber=1, weak_chamber_scale=0.9)
     d = {"cm_offset_B_m": np.zeros(3), "thrust_scale": 1.0, "isp_scale": 1.0,
-         "inertia_scale": np.ones(3), "drive_lag_scale": np.ones(3), "thrust_lag_scale": 1.0}
+         "inertia_scale": np.ones(3), "drive_lag_scale": np.ones(3), "thrust_lag_scale": 1.0,
+         "surface_density_scale": 1.1, "scale_height_scale": 0.95, "wind_layer_height_m": 250.0,
+         "wind_roughness_m": 0.02}
     p = plant_parameters(d, f)
     assert p[layout.LTE_SCALE][3] == 0.0 and p[layout.LTE_SCALE].sum() == 7.0
     assert p[layout.CHAMBER_SCALE][1] == 0.9
+    # the world's dispersions (sim/world.py), used when a scenario switches them on
+    assert (p[layout.DENSITY_SCALE], p[layout.SCALE_HEIGHT_SCALE]) == (1.1, 0.95)
+    assert (p[layout.WIND_LAYER_M], p[layout.ROUGHNESS_M]) == (250.0, 0.02)
+    assert p[layout.AERO_ON] == 0.0
 
 
 def test_digest_is_the_same_for_one_and_two_workers(tmp_path):
