@@ -9,7 +9,7 @@ Two backends compute the same thing:
   ``tests/dynamics/test_plant.py`` proves the twin equal to the symbolic model to 1e-9 on random
   states, inputs and dispersions.
 
-Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 32); n = 1 is a
+Arrays are batched on the first axis: ``x`` (n, 24), ``u`` (n, 13), ``p`` (n, 39); n = 1 is a
 single landing. Integration is RK4 with ``u`` and ``p`` held over the step (zero-order hold, as
 the onboard computer issues its commands once per control cycle).
 """
@@ -26,6 +26,7 @@ import numpy as np
 from . import layout as L
 from .frames import Q_LB_UPRIGHT, dcm_from_quat
 from .params import VehicleParams
+from .plant_aero import _CDA, _NC_AERO, aero_loads
 from .plant_loads import (
     _ATTACH,
     _FEET,
@@ -44,7 +45,7 @@ from .rigid_body import rigid_body_6dof, rk4_step_function
 _G, _VE, _VE_LTE, _PMIN, _TCD_SLOPE, _TCD_MIN, _TCD_MAX, _TCC_MAX = range(8)
 _TCC_SHIFT, _DRIVE_LAG, _RATE_MAX, _THRUST_LAG, _IXX, _IYY, _IZZ, _R_CH, _F_LTE = range(8, 17)
 _LTE_POS, _LTE_DIR = 17, 41
-_NC = 89
+_NC = _NC_AERO
 
 
 def pack_constants(vehicle: VehicleParams) -> np.ndarray:
@@ -66,7 +67,10 @@ def pack_constants(vehicle: VehicleParams) -> np.ndarray:
     feet = np.asarray(legs.foot_positions_B_m, dtype=float)
     c[_LEG_K:_FEET] = (legs.stiffness_N_per_m, legs.damping_N_s_per_m, legs.friction_coefficient,
                        legs.friction_speed_m_s, np.linalg.norm(feet, axis=1).max())
-    c[_FEET:] = np.ravel(feet)
+    c[_FEET:_CDA] = np.ravel(feet)
+    aero, mars = vehicle.aerodynamics, vehicle.mars
+    c[_CDA:] = (aero.drag_area_m2, aero.centre_of_pressure_x_m, mars.surface_density_kg_m3,
+                mars.density_scale_height_m)
     return c
 
 
@@ -77,11 +81,20 @@ def _clip(v, lo, hi):
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs(x, u, p, c, xdot, aux):
-    """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3]."""
+    """State derivative of one case; ``aux`` receives f_B[3], chamber thrust[4], torque_B[3].
+
+    The external loads: the riser, the legs and the lander's aerodynamics
+    (:func:`dynamics.plant_aero.aero_loads`, when ``p[AERO_ON]`` is not zero). In free flight
+    the derivative is :func:`_rhs_aero`'s or, in vacuum, :func:`_rhs_free`'s, whose inlined
+    copies stay free of the load code (the vacuum flight costs what it did before the world).
+    """
     riser = u[12] != 0.0
     legs = p[30] != 0.0 and _near_ground(x, p, c)
-    if not (riser or legs):  # free flight: the loads are exactly zero
-        _rhs_free(x, u, p, c, xdot, aux)
+    if not (riser or legs):  # free flight: the aerodynamic load alone, or no load at all
+        if p[32] != 0.0:
+            _rhs_aero(x, u, p, c, xdot, aux)
+        else:
+            _rhs_free(x, u, p, c, xdot, aux)
         return
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     rfx = rfy = rfz = rtx = rty = rtz = 0.0
@@ -94,12 +107,42 @@ def _rhs(x, u, p, c, xdot, aux):
                                              r22, xdot, False)
     _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
               rtz + ltz, rfx, rfy, rfz)
+    if p[32] != 0.0:
+        _add_aero(x, p, c, xdot, aux)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_free(x, u, p, c, xdot, aux):
-    """:func:`_rhs` with the riser detached and every foot off the ground (no load terms)."""
+    """:func:`_rhs` with the riser detached, every foot off the ground and no aerodynamics."""
     _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rhs_aero(x, u, p, c, xdot, aux):
+    """:func:`_rhs` with the riser detached and every foot off the ground: the aerodynamics."""
+    _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    _add_aero(x, p, c, xdot, aux)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _add_aero(x, p, c, xdot, aux):
+    """Add the aerodynamic load's accelerations to ``xdot`` and its specific force to ``aux``.
+
+    As :func:`dynamics.rigid_body.rigid_body_6dof`: ``F_L / m`` to the acceleration in L,
+    ``M_B / J`` to the body rates' derivative, ``R^T F_L / m`` to the accelerometers' force.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
+    fx, fy, fz, tx, ty, tz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    inv_m = 1.0 / x[13]
+    xdot[3] += fx * inv_m
+    xdot[4] += fy * inv_m
+    xdot[5] += fz * inv_m
+    xdot[10] += tx / (c[_IXX] * p[17])
+    xdot[11] += ty / (c[_IYY] * p[18])
+    xdot[12] += tz / (c[_IZZ] * p[19])
+    aux[0] += (r00 * fx + r10 * fy + r20 * fz) * inv_m
+    aux[1] += (r01 * fx + r11 * fy + r21 * fz) * inv_m
+    aux[2] += (r02 * fx + r12 * fy + r22 * fz) * inv_m
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -251,8 +294,11 @@ def _rk4_inplace(xi, u, p, c, dt, substeps, k1_given, k1, k2, k3, k4, z, aux):
     h = dt / substeps
     for step in range(substeps):
         given = k1_given and step == 0
-        if _free_over(xi, u, p, c, h):  # then _rhs is _rhs_free, number for number
-            _rk4_free(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
+        if _free_over(xi, u, p, c, h):  # then _rhs is _rhs_free or _rhs_aero, number for number
+            if p[32] != 0.0:
+                _rk4_aero(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
+            else:
+                _rk4_free(xi, u, p, c, h, given, k1, k2, k3, k4, z, aux)
             continue
         if not given:
             _rhs(xi, u, p, c, k1, aux)
@@ -287,6 +333,28 @@ def _rk4_free(xi, u, p, c, h, k1_given, k1, k2, k3, k4, z, aux):
     for k in range(nx):
         z[k] = xi[k] + h * k3[k]
     _rhs_free(z, u, p, c, k4, aux)
+    for k in range(nx):
+        xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rk4_aero(xi, u, p, c, h, k1_given, k1, k2, k3, k4, z, aux):
+    """One RK4 step of ``h`` in place with :func:`_rhs_aero` (free flight in air).
+
+    ``k1_given``: as :func:`_rk4_inplace`.
+    """
+    nx = xi.shape[0]
+    if not k1_given:
+        _rhs_aero(xi, u, p, c, k1, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k1[k]
+    _rhs_aero(z, u, p, c, k2, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h / 2 * k2[k]
+    _rhs_aero(z, u, p, c, k3, aux)
+    for k in range(nx):
+        z[k] = xi[k] + h * k3[k]
+    _rhs_aero(z, u, p, c, k4, aux)
     for k in range(nx):
         xi[k] = xi[k] + h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k])
 
