@@ -20,10 +20,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.3.2"
+__version__ = "0.4.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "65a2864df4038607a545182e67dbc3cc879a6b1919cb2af6bbcde18a223ba677"
+FLIGHT_SOURCE_SHA256 = "4de7528327b24d537abfb2ffba04cb233a7fe57b01740b6e83daf760fba8dc36"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m
