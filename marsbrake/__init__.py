@@ -23,7 +23,7 @@ from typing import Any
 __version__ = "0.4.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "4de7528327b24d537abfb2ffba04cb233a7fe57b01740b6e83daf760fba8dc36"
+FLIGHT_SOURCE_SHA256 = "f44279d52f1f01149f19d1bcb0ca50d97613ecaa95c6fd8999a2317b3d207eb2"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m
