@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from marsbrake.dynamics import Plant, initial_state, layout, load_vehicle
+from marsbrake.dynamics import initial_state, layout
 
 EXPECTED = {
     # reference lander (dynamics/data/reference_lander.toml [aerodynamics], [mars])
@@ -29,16 +29,6 @@ EXPECTED = {
     "drag_at_65_m_s_N": (150.0, 260.0),
     "closed_form_rel_tol": 1e-12,
 }
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
-def plant(vehicle):
-    return Plant(vehicle)
 
 
 def aero_p(**values):

@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from marsbrake.dynamics import Plant, initial_state, layout, load_vehicle, tilt_rad, tilted_attitude
+from marsbrake.dynamics import Plant, initial_state, layout, tilt_rad, tilted_attitude
 from marsbrake.dynamics.frames import dcm_from_quat
 from marsbrake.dynamics.sensors import DEFAULT_SENSORS
 
@@ -37,16 +37,6 @@ EXPECTED = {
     "tip_vertical_m_s": 2.0,
 }
 DT = 0.001  # contact steps (the loop's 5 ms RK4 steps give the same rest and tip-over outcomes)
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
-def plant(vehicle):
-    return Plant(vehicle)
 
 
 def fly(plant, x, p, t_s, dt=DT, record=None):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from marsbrake.dynamics import G0_M_S2, Plant, initial_state, layout, load_vehicle
+from marsbrake.dynamics import G0_M_S2, Plant, initial_state, layout
 from marsbrake.dynamics.frames import dcm_from_quat
 
 # Expected values and where they come from.
@@ -24,16 +24,6 @@ EXPECTED = {
     "chamber_arm_m": 0.7,
 }
 DT = 0.005
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle()
-
-
-@pytest.fixture(scope="module")
-def plant(vehicle):
-    return Plant(vehicle)
 
 
 def fly(plant, x, u, p, t_s, dt=DT):
