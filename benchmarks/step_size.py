@@ -27,6 +27,8 @@ from marsbrake.sim import flight
 from marsbrake.sim.campaign import CampaignConfig
 from marsbrake.sim.campaign.case import fly_case
 from marsbrake.sim.outcome import TouchdownLimits
+from marsbrake.studies import checks
+from marsbrake.studies.errors import UsageError
 
 SEED = 2026
 """Search stream seed: the same dispersed cases the sensitivity study flies."""
@@ -76,6 +78,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=1000, help="cases per gain set (default 1000)")
     ap.add_argument("--out", type=Path, default=None, help="also write the table (Markdown)")
     args = ap.parse_args(argv)
+    if args.out is not None:  # before minutes of flights, not after them
+        try:
+            checks.output_file("--out", args.out)
+        except UsageError as exc:
+            ap.error(str(exc))  # exit 2, one line
     limits = TouchdownLimits()
     lines = [f"# Free-flight RK4 steps per 10 ms cycle: {args.n} dispersed clean cases per gain "
              f"set (search stream, seed {SEED}), against {REFERENCE} steps", "",

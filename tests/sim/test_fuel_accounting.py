@@ -9,7 +9,8 @@ Expected values and their sources:
 * The stabilisation engines have no lag: each on LTE burns F_LTE / v_e,LTE for the whole cycle, so
   the count of engines on in the TMI's ``lte_bits`` column times F_LTE dt / v_e,LTE is their
   propellant to contact, to rounding (1e-9 relative).
-* The two add up to the mass lost from separation to contact (conservation of mass, 1e-9 kg), and
+* The two independent figures add up to the mass lost from separation to contact (conservation
+  of mass, to the trapezoid's 1e-6), and
   the fuel to rest exceeds the braking fuel to contact by the Stop, the tail-off and the LTE: the
   0.09-0.19 kg of LTE fuel that issue 24 measured (fuel to rest less than 1 % above).
 """
@@ -35,31 +36,39 @@ def landing():
     return fly(load_scenario("paper-worst"), record=True)
 
 
-def test_braking_fuel_is_the_integral_of_the_thrust(landing):
-    r, vehicle = landing.report, load_vehicle()
-    t = landing.t_s
-    flown = (t >= -1e-9) & (t <= r.flight_time_s + 1e-9)  # from separation to the contact row
+def _braking_integral_kg(landing) -> float:
+    """[kg] the chamber thrusts' integral over v_e, separation to the contact row (trapezoid)."""
+    r, t = landing.report, landing.t_s
+    flown = (t >= -1e-9) & (t <= r.flight_time_s + 1e-9)
     thrust_N = landing.chamber_thrust_N.sum(axis=1)[flown]
-    integral_kg = np.trapezoid(thrust_N, t[flown]) / vehicle.exhaust_velocity_m_s
-    assert r.braking_fuel_to_contact_kg == pytest.approx(integral_kg, rel=REL_TRAPEZOID)
+    return np.trapezoid(thrust_N, t[flown]) / load_vehicle().exhaust_velocity_m_s
 
 
-def test_lte_fuel_is_engines_on_times_their_flow(landing):
-    r, vehicle = landing.report, load_vehicle()
-    t = landing.t_s
+def _lte_count_kg(landing) -> float:
+    """[kg] the LTE on in the TMI after separation to contact, times F_LTE dt / v_e,LTE."""
+    r, t, vehicle = landing.report, landing.t_s, load_vehicle()
     after = (t > 0.5 * CONTROL_CYCLE_S) & (t <= r.flight_time_s + 1e-9)  # steps after separation
     bits = landing.telemetry.array()[:, T_LTE_BITS].astype(int)[after]
     engines_on = sum(bin(b).count("1") for b in bits)
-    expected_kg = (engines_on * vehicle.lte.thrust_N * CONTROL_CYCLE_S
-                   / vehicle.lte_exhaust_velocity_m_s)
-    assert r.lte_fuel_to_contact_kg == pytest.approx(expected_kg, rel=REL_ROUNDING)
+    return engines_on * vehicle.lte.thrust_N * CONTROL_CYCLE_S / vehicle.lte_exhaust_velocity_m_s
+
+
+def test_braking_fuel_is_the_integral_of_the_thrust(landing):
+    assert landing.report.braking_fuel_to_contact_kg == pytest.approx(
+        _braking_integral_kg(landing), rel=REL_TRAPEZOID)
+
+
+def test_lte_fuel_is_engines_on_times_their_flow(landing):
+    r = landing.report
+    assert r.lte_fuel_to_contact_kg == pytest.approx(_lte_count_kg(landing), rel=REL_ROUNDING)
     assert LTE_FUEL_KG[0] <= r.lte_fuel_to_contact_kg <= LTE_FUEL_KG[1]
 
 
 def test_the_two_make_the_mass_lost_to_contact(landing):
+    # the two independent computations (the report splits the mass lost by construction)
     r = landing.report
     lost_kg = r.separation_mass_kg - landing.x_contact[13]
-    assert r.braking_fuel_to_contact_kg + r.lte_fuel_to_contact_kg == pytest.approx(
-        lost_kg, abs=1e-9)
+    assert _braking_integral_kg(landing) + _lte_count_kg(landing) == pytest.approx(
+        lost_kg, rel=REL_TRAPEZOID)
     tail_kg = r.fuel_from_separation_kg - r.braking_fuel_to_contact_kg
     assert r.lte_fuel_to_contact_kg < tail_kg < 0.01 * r.fuel_from_separation_kg
