@@ -25,6 +25,7 @@ What is measured, and how (no share is estimated from operation counts):
   rest of the step (RK4 bookkeeping).
 
 Run: .venv/bin/python benchmarks/profile_landing.py [--cases 40] [--repeat 5] [--seed 2026]
+     [--world all|none|LIST]
 """
 
 from __future__ import annotations
@@ -42,7 +43,11 @@ from numba.core import types as nt
 from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
+import marsbrake.dynamics.gusts as gusts_mod
 import marsbrake.dynamics.plant as plant_mod
+import marsbrake.dynamics.plant_aero as aero_mod
+import marsbrake.dynamics.plant_mass as mass_mod
+import marsbrake.dynamics.terrain_queries as terrain_mod
 import marsbrake.dynamics.plant_loads as loads_mod
 import marsbrake.dynamics.sensors as sensors_mod
 import marsbrake.gnc.control as control_mod
@@ -57,6 +62,7 @@ import marsbrake.sim.flight_kernel as kernel_mod
 from marsbrake.dynamics import layout
 from marsbrake.sim.campaign import CampaignConfig
 from marsbrake.sim.campaign.dispersions import Dispersions
+from marsbrake.sim.world import parse_world
 
 # ---------------------------------------------------------------- the cycle counter, in numba
 
@@ -98,6 +104,13 @@ KERNEL_BLOCKS = {  # label: the functions whose calls it times (their own time, 
     "control: C_1, C_3": [control_mod.c1_cycle, control_mod.c3_cycle, control_mod.c3_start,
                           control_mod.c3_observe_drift],
     "telemetry: TMI row": [onboard_mod.telemetry_row],
+    "world: gusts (Dryden intensities, Markov step, log-law)": [
+        gusts_mod.dryden_low_altitude, gusts_mod.gust_step, aero_mod.wind_fraction],
+    "world: terrain under the feet": [terrain_mod.feet_ground],
+    "world: terrain the beams meet": [sensors_mod.dvdm_measure_rough],
+    "world: moving centre of mass, IMU lever arm, mounting": [
+        mass_mod.arm_from_cm, mass_mod.feet_from_cm, sensors_mod.lever_arm_force,
+        kernel_mod._to_unit],
     "onboard cycle: the rest (touch map, commands, small helpers)": [onboard_mod.onboard_cycle],
     "flight loop: the rest (touch, faults, limits, IMU increments)": [kernel_mod.fly_arrays],
 }
@@ -498,6 +511,12 @@ class StageTimer:
             setattr(obj, name, fn)
 
 
+_KERNEL_ARGS = list(inspect.signature(kernel_mod.fly_arrays.py_func).parameters)
+_ONBOARD = slice(_KERNEL_ARGS.index("o"), _KERNEL_ARGS.index("g") + 1)
+"""The kernel's arguments that are the onboard software's state (``onboard_cycle``'s first)."""
+_GAINS = _KERNEL_ARGS.index("g")
+
+
 def _fresh(args: tuple) -> tuple:
     return tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)
 
@@ -505,8 +524,8 @@ def _fresh(args: tuple) -> tuple:
 def dispatch_s(args: tuple, n: int = 300) -> float:
     """[s] numba's call overhead of the kernel: its arguments, a gain array of another layout."""
     a = list(_fresh(args))
-    a[16] = a[16].copy()
-    a[16][0] = -1.0  # another layout: the kernel returns at its first line
+    a[_GAINS] = a[_GAINS].copy()
+    a[_GAINS][0] = -1.0  # another layout: the kernel returns at its first line
     best = []
     for _ in range(5):
         t0 = time.perf_counter()
@@ -522,8 +541,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--cases", type=int, default=40, help="campaign cases (default 40)")
     ap.add_argument("--repeat", type=int, default=5, help="passes over the cases (default 5)")
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--world", default="all",
+                    help="the effects flown: all (default), none, or a comma-separated list")
     a = ap.parse_args(argv)
-    config = CampaignConfig(n=max(a.cases, 1), seed=a.seed)
+    config = CampaignConfig(n=max(a.cases, 1), seed=a.seed, world=parse_world(a.world))
     case_mod.fly_case(config, 0)  # compile / load the caches
 
     # 1. the Python of a case, and the kernel's arguments of each case
@@ -584,11 +605,11 @@ def main(argv: list[str] | None = None) -> None:
         recording(*y)
         n_plant, n_onboard = int(_COUNT[0]), int(_COUNT[1])
         assert max(n_plant, n_onboard) <= _CAP
-        state = _fresh(x[9:17])
+        state = _fresh(x[_ONBOARD])
         replay_onboard(_IMU_TAPE, _TOUCH_TAPE, _POLL_TAPE, n_onboard, *state)
-        replayed &= all(np.array_equal(u, v, equal_nan=True) for u, v in zip(state, y[9:17]))
+        replayed &= all(np.array_equal(u, v, equal_nan=True) for u, v in zip(state, y[_ONBOARD]))
         iso_onboard[i] = min(_cpu_min(replay_onboard, (_IMU_TAPE, _TOUCH_TAPE, _POLL_TAPE,
-                                                       n_onboard, *_fresh(x[9:17])), 1)
+                                                       n_onboard, *_fresh(x[_ONBOARD])), 1)
                              for _ in range(a.repeat))
         p, c, dt = x[1][0], x[2], x[3][kernel_mod.P_DT]
         iso_plant[i] = _cpu_min(replay_plant, (n_plant, p, c, dt), a.repeat)
@@ -611,7 +632,7 @@ def main(argv: list[str] | None = None) -> None:
         idx = [labels.index(k) for k in part]
         kernel_rows += [(labels[j], scale * part_s * 1e6 * ctx[j] / ctx[idx].sum()) for j in idx]
 
-    print(f"{a.cases} campaign cases (seed {a.seed}); each figure is a case's least time over "
+    print(f"{a.cases} campaign cases (seed {a.seed}, world {a.world}); each figure is a case's least time over "
           f"{a.repeat} passes, averaged over the cases")
     print(f"the instrumented kernel flies every case to the plain kernel's bits: {identical}; "
           f"the replayed onboard software ends in the kernel's state: {replayed}")

@@ -49,10 +49,29 @@ def dryden_low_altitude(h_m, w20_m_s):
     The low-altitude intensities and scale lengths at height ``h_m`` above the ground for the
     mean wind ``w20_m_s`` at 20 ft (MIL-HDBK-1797), the height held within 10-1000 ft.
     """
-    h_ft = min(max(h_m / FT_M, H_MIN_FT), H_MAX_FT)
+    return _dryden_of_ft(min(max(h_m / FT_M, H_MIN_FT), H_MAX_FT), w20_m_s)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _dryden_of_ft(h_ft, w20_m_s):
     base = 0.177 + 0.000823 * h_ft
     sigma_w = 0.1 * abs(w20_m_s)
     return sigma_w / base ** 0.4, sigma_w, h_ft / base ** 1.2 * FT_M, h_ft * FT_M
+
+
+@numba.njit(cache=True, error_model="numpy")
+def dryden_memo(h_m, w20_m_s, memo):
+    """:func:`dryden_low_altitude`, kept in ``memo`` (5,) for the band's ends.
+
+    Outside the band (above 1000 ft: the flight's first part) the values are those of the last
+    call with the same held height ``memo[0]``, whose four values ``memo[1:5]`` are reused, not
+    recomputed (two powers a cycle). ``memo`` starts as NaNs, for one ``w20_m_s``.
+    """
+    h_ft = min(max(h_m / FT_M, H_MIN_FT), H_MAX_FT)
+    if h_ft != memo[0]:
+        memo[0] = h_ft
+        memo[1], memo[2], memo[3], memo[4] = _dryden_of_ft(h_ft, w20_m_s)
+    return memo[1], memo[2], memo[3], memo[4]
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -102,6 +102,26 @@ def _rhs(x, u, p, c, xdot, aux):
         else:
             _rhs_free(x, u, p, c, xdot, aux)
         return
+    _rhs_loaded(x, u, p, c, xdot, aux, riser, legs)
+    if p[32] != 0.0:
+        _add_aero(x, p, c, xdot, aux)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_but_aero(x, u, p, c, xdot, aux):
+    """:func:`_rhs` without the aerodynamic load: with :func:`_add_aero` after it, :func:`_rhs`
+    number for number (the flight loop adds the load under two gusts to one evaluation)."""
+    riser = u[12] != 0.0
+    legs = p[30] != 0.0 and _near_ground(x, p, c)
+    if not (riser or legs):
+        _rhs_free(x, u, p, c, xdot, aux)
+    else:
+        _rhs_loaded(x, u, p, c, xdot, aux, riser, legs)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _rhs_loaded(x, u, p, c, xdot, aux, riser, legs):
+    """:func:`_rhs` under the riser or on the legs, before the aerodynamic load."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     rfx = rfy = rfz = rtx = rty = rtz = 0.0
     if riser:
@@ -113,8 +133,6 @@ def _rhs(x, u, p, c, xdot, aux):
                                              r22, xdot, False)
     _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
               rtz + ltz, rfx, rfy, rfz)
-    if p[32] != 0.0:
-        _add_aero(x, p, c, xdot, aux)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")

@@ -311,19 +311,29 @@ def cell_count(tp, h):
     return n
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def rock_centre(tp, h, ix, iy, j):
+    """Return rock ``j`` of cell ``(ix, iy)`` (hash ``h``)'s centre ``(cx_m, cy_m)``.
+
+    Two uniforms of the cell's stream: cheap, so that a query tests a rock's centre against the
+    largest radius before it draws the radius (:func:`rock_radius`).
+    """
+    cell = tp[T_CELL]
+    n = 1 + j * (2 + 2 * ROCK_TRIES)
+    return (ix + _uniform(h, n)) * cell, (iy + _uniform(h, n + 1)) * cell
+
+
 @numba.njit(cache=True, error_model="numpy")
-def rock(tp, h, ix, iy, j):
-    """Return rock ``j`` of cell ``(ix, iy)`` (hash ``h``): ``(cx_m, cy_m, radius_m)``.
+def rock_radius(tp, h, j):
+    """Return rock ``j`` of the cell of hash ``h``'s radius [m].
 
     The diameter by rejection from the model's density ``exp(-q D) / D^2`` on [D_min, D_max]:
     either ``D`` from ``1 / D^2`` (inverse CDF), kept with probability ``exp(-q (D - D_min))``,
     or ``D`` from the exponential ``q exp(-q (D - D_min))`` (inverse CDF), kept with probability
     ``(D_min / D)^2``; in both the product is the model's density (``tp[T_PROPOSAL]`` picks).
     """
-    cell, d_min, d_max, q = tp[T_CELL], tp[T_D_MIN], tp[T_D_MAX], tp[T_Q]
+    d_min, d_max, q = tp[T_D_MIN], tp[T_D_MAX], tp[T_Q]
     n = 1 + j * (2 + 2 * ROCK_TRIES)
-    cx = (ix + _uniform(h, n)) * cell
-    cy = (iy + _uniform(h, n + 1)) * cell
     exponential = tp[T_PROPOSAL] != 0.0
     span = 1.0 / d_min - 1.0 / d_max
     d = d_min
@@ -338,7 +348,14 @@ def rock(tp, h, ix, iy, j):
             d = 1.0 / (1.0 / d_min - u * span)
             if v <= math.exp(-q * (d - d_min)):
                 break
-    return cx, cy, 0.5 * d
+    return 0.5 * d
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rock(tp, h, ix, iy, j):
+    """Return rock ``j`` of cell ``(ix, iy)`` (hash ``h``): ``(cx_m, cy_m, radius_m)``."""
+    cx, cy = rock_centre(tp, h, ix, iy, j)
+    return cx, cy, rock_radius(tp, h, j)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -374,9 +391,12 @@ def surface(tp, gx, gy, x, y):
                         int(math.floor((y + r_max) / cell)) + 1):
             h = cell_hash(tp, ix, iy)
             for j in range(cell_count(tp, h)):
-                cx, cy, radius = rock(tp, h, ix, iy, j)
+                cx, cy = rock_centre(tp, h, ix, iy, j)
                 dx, dy = x - cx, y - cy
                 r2 = dx * dx + dy * dy
+                if r2 >= r_max * r_max:  # beyond the largest rock: the radius is not drawn
+                    continue
+                radius = rock_radius(tp, h, j)
                 if r2 >= radius * radius:
                     continue
                 s = math.sqrt(radius * radius - r2)

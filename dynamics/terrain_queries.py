@@ -6,7 +6,10 @@
   crossing is the root of ``f(t) = z(t) - G(x(t), y(t))``, found by Newton's method kept inside
   its bracket (bisection when a step leaves it), starting from the plane's closed form. The rocks
   are spheres; only those of the cells under the last stretch of the ray, where it is lower over
-  the ground than a rock can rise, are tried (ray-sphere intersection, closed form). Every point
+  the ground than a rock can rise, are tried (ray-sphere intersection, closed form), and of
+  those only the ones whose centre, seen from above, is within the largest radius of the
+  stretch have their radius drawn and their ground computed (a projection shortens every
+  distance: the others cannot be met; the same numbers as trying them all). Every point
   of the ray before the ground crossing is above the ground, so the first sphere entered before
   it is an exposed rock.
 * :func:`feet_ground`: each foot's height above the ground with its rocks (the touch sensors')
@@ -31,7 +34,8 @@ from .rough_terrain import (
     cell_count,
     cell_hash,
     ground,
-    rock,
+    rock_centre,
+    rock_radius,
     surface,
 )
 
@@ -103,11 +107,22 @@ def ray_hit(tp, gx, gy, px, py, pz, dx, dy, dz):
         ix1 = int(math.floor((max(xa, xb) + r_max) / cell))
         iy0 = int(math.floor((min(ya, yb) - r_max) / cell))
         iy1 = int(math.floor((max(ya, yb) + r_max) / cell))
+        sx, sy = xb - xa, yb - ya  # the stretch, seen from above
+        s2 = sx * sx + sy * sy
         for ix in range(ix0, ix1 + 1):
             for iy in range(iy0, iy1 + 1):
                 hsh = cell_hash(tp, ix, iy)
                 for j in range(cell_count(tp, hsh)):
-                    cx, cy, radius = rock(tp, hsh, ix, iy, j)
+                    cx, cy = rock_centre(tp, hsh, ix, iy, j)
+                    # a sphere the ray meets is within its radius of the ray seen from above
+                    # (a projection shortens every distance): farther than the largest rock
+                    # from the stretch, its radius and its ground are not computed
+                    w = 0.0 if s2 == 0.0 else min(max(((cx - xa) * sx + (cy - ya) * sy) / s2,
+                                                      0.0), 1.0)
+                    ex, ey = xa + w * sx - cx, ya + w * sy - cy
+                    if ex * ex + ey * ey > r_max * r_max:
+                        continue
+                    radius = rock_radius(tp, hsh, j)
                     cz = ground(tp, gx, gy, cx, cy)[0]
                     wx, wy, wz = px - cx, py - cy, pz - cz
                     b = wx * dx + wy * dy + wz * dz

@@ -26,10 +26,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "d8833b4d6bb9e58c2fad627ee7895d6a8a40b960e130f9ea4a9b3801f5a949ee"
+FLIGHT_SOURCE_SHA256 = "16432d78802d05a23da47dbe6451a8ee135c7e5d426a55220c780a772ae3423b"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m

@@ -57,10 +57,12 @@ import numba
 import numpy as np
 
 from marsbrake.dynamics import layout
-from marsbrake.dynamics.gusts import W20_HEIGHT_M, dryden_low_altitude, gust_step
+from marsbrake.dynamics.gusts import W20_HEIGHT_M, dryden_low_altitude, dryden_memo, gust_step
 from marsbrake.dynamics.plant import (
+    _add_aero,
     _drive_rates,
     _rhs,
+    _rhs_but_aero,
     _rk4_inplace,
     lte_mass_flow_kg_s,
 )
@@ -149,10 +151,42 @@ def _to_unit(ip, v):
         v[i] = ip[I_MIS + 3 * i] * a + ip[I_MIS + 3 * i + 1] * b + ip[I_MIS + 3 * i + 2] * c
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def ring_row(ring, cycle):
+    """The row of a delay ring (k + 1, m) that cycle ``cycle`` writes."""
+    return ring[cycle % ring.shape[0]]
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def delayed_row(ring, cycle):
+    """The row of a delay ring (k + 1, m) that cycle ``cycle`` reads: the one written k cycles
+    before, or the first row while fewer than k have been written (a pure delay of k cycles)."""
+    return ring[max(cycle - (ring.shape[0] - 1), 0) % ring.shape[0]]
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _feet_now(feet, feet_cm, x, p, c, moving_cm):
+    """The feet (4, 3) the touch sensors are at: from the centre of mass at ``x`` when it moves
+    (``feet_cm`` receives them), else ``feet``, from the reference point."""
+    return feet_from_cm(feet, feet_cm, x, p, c) if moving_cm else feet
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _tilt_deg(x):
     """[deg] angle of X_b from the vertical Z_l."""
     return math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _step_gust(gust, noise, x, pr, gx, gy, w20, memo, dt):
+    """Advance the gust (3,) over a cycle from the state ``x`` and set it in ``pr[GUST_L]``
+    (``memo``: :func:`dynamics.gusts.dryden_memo`'s)."""
+    h = height(x, gx, gy)
+    s = wind_fraction(h, pr[layout.WIND_LAYER_M], pr[layout.ROUGHNESS_M])
+    ax, ay, az = x[3] - s * pr[35] - gust[0], x[4] - s * pr[36] - gust[1], x[5] - gust[2]
+    sh, sv, lh, lv = dryden_memo(h, w20, memo)
+    gust_step(gust, noise, sh, sv, lh, lv, math.sqrt(ax * ax + ay * ay + az * az), dt)
+    pr[39], pr[40], pr[41] = gust[0], gust[1], gust[2]  # p[GUST_L]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -187,9 +221,10 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
     gusts = cs[P_GUSTS] != 0.0
     rough = tp[T_ON] != 0.0
     foot_ground = pr[layout.FOOT_GROUND]  # a view: the feet's planes the plant reads
-    planes = np.empty(12)
+    planes = np.empty(12)  # the feet's planes at the end of the last cycle's step
+    planes_ahead = False  # they (and ``heights``) are this cycle's: no second look-up
     clear_m = cs[P_TRIGGER] + 1.0  # a foot this far over the terrain's top: nothing to look up
-    gust, w20 = np.zeros(3), 0.0
+    gust, w20, dryden = np.zeros(3), 0.0, np.full(5, math.nan)
     if gusts:  # the mean wind at 20 ft sets the intensities
         w20 = (wind_fraction(W20_HEIGHT_M, pr[layout.WIND_LAYER_M], pr[layout.ROUGHNESS_M])
                * math.hypot(pr[35], pr[36]))  # p[LANDER_WIND_L]
@@ -198,6 +233,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
                                      sv * gust_noise[0, 2])
         pr[39], pr[40], pr[41] = gust[0], gust[1], gust[2]  # p[GUST_L]
     xdot, aux = np.empty(nx), np.zeros(10)
+    xdot_next, aux_next = np.empty(nx), np.zeros(10)  # at the end of a cycle, under the next gust
     k1, k2, k3, k4, z, aux_rk = (np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx),
                                  np.empty(nx), np.empty(10))
     x_sep, x_contact = np.full(nx, math.nan), np.full(nx, math.nan)
@@ -277,18 +313,18 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
         near = h_true < 20.0
         moved = False
         if rough:  # the ground under each foot for this cycle; the case's plane far above
-            planes[:] = foot_ground
-            if near:
+            if near and not planes_ahead:
                 feet_ground(x, pr, feet_from_cm(feet, feet_cm, x, pr, c), tp, heights,
-                            foot_ground, clear_m)
-            else:
-                foot_ground[:] = 0.0
+                            planes, clear_m)
+            elif not near:
+                planes[:] = 0.0
             for i in range(12):
                 moved = moved or foot_ground[i] != planes[i]
+                foot_ground[i] = planes[i]
+        planes_ahead = False
         if near:
             if not rough:
-                foot_heights(x, feet_from_cm(feet, feet_cm, x, pr, c) if moving_cm else feet, gx,
-                             gy, heights)
+                foot_heights(x, _feet_now(feet, feet_cm, x, pr, c, moving_cm), gx, gy, heights)
             for i in range(4):
                 touch[2 * i] = touch[2 * i + 1] = 1.0 if heights[i] <= cs[P_TRIGGER] else 0.0
         else:
@@ -300,15 +336,14 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
                           s_vel, s_valid, touch, dt, cmd)
         else:
-            row = sensed[cycle % (sensor_delay + 1)]
+            row = ring_row(sensed, cycle)
             row[S_DTH:S_DTH + 3], row[S_DV:S_DV + 3], row[S_TOUCH:S_TOUCH + 8] = dth, dv, touch
             row[S_POLL], row[S_BEAM], row[S_RANGE], row[S_VEL], row[S_VALID] = (
                 1.0 if poll else 0.0, s_beam, s_range, s_vel, 1.0 if s_valid else 0.0)
+            row = delayed_row(sensed, cycle)
             if cycle < sensor_delay:  # nothing has arrived yet but the first sample
-                row = sensed[0].copy()
+                row = row.copy()
                 row[S_POLL] = 0.0
-            else:
-                row = sensed[(cycle - sensor_delay) % (sensor_delay + 1)]
             onboard_cycle(o, ns, beams, nc, us, ks, timers, g, row[S_DTH:S_DTH + 3],
                           row[S_DV:S_DV + 3], row[S_POLL] != 0.0, int(row[S_BEAM]),
                           row[S_RANGE], row[S_VEL], row[S_VALID] != 0.0,
@@ -316,8 +351,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
         if actuator_delay == 0:
             act = cmd
         else:
-            commanded[cycle % (actuator_delay + 1)] = cmd
-            act = commanded[max(cycle - actuator_delay, 0) % (actuator_delay + 1)]
+            ring_row(commanded, cycle)[:] = cmd
+            act = delayed_row(commanded, cycle)
         if ns[N_IMU_LOST] != 0.0 and cause == 0:  # held past the navigation's limit
             cause = 3
         if us[U_IP] != last_ip:  # the true mass at the start of each mode entered
@@ -347,17 +382,6 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             jumped = jumped or u[0, j] != u_prev[j]
             u_prev[j] = u[0, j]
         jumped = jumped or moved  # the feet's planes moved with them
-        if gusts and cycle > 0:  # the gust over this cycle, flown into from its start
-            h_g = height(x, gx, gy)
-            s_g = wind_fraction(h_g, pr[layout.WIND_LAYER_M], pr[layout.ROUGHNESS_M])
-            ax_ = x[3] - s_g * pr[35] - gust[0]
-            ay_ = x[4] - s_g * pr[36] - gust[1]
-            az_ = x[5] - gust[2]
-            sh, sv, lh, lv = dryden_low_altitude(h_g, w20)
-            gust_step(gust, gust_noise[cycle], sh, sv, lh, lv,
-                      math.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_), dt)
-            pr[39], pr[40], pr[41] = gust[0], gust[1], gust[2]  # p[GUST_L]
-            jumped = True
         if jumped:
             _rhs(x, ur, pr, c, xdot, aux)
             f_b[:] = aux[0:3]
@@ -385,7 +409,15 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             out[R_STATUS], out[R_T] = STATUS_NONFINITE, t + dt
             out[R_X:R_X + nx] = y
             return
-        _rhs(y, ur, pr, c, xdot, aux)
+        if gusts:  # the right-hand side at y under this cycle's gust and under the next's
+            _rhs_but_aero(y, ur, pr, c, xdot, aux)  # (the next cycle's first stage), from one
+            xdot_next[:] = xdot  # evaluation of everything but the aerodynamic load
+            aux_next[:] = aux
+            _add_aero(y, pr, c, xdot, aux)
+            _step_gust(gust, gust_noise[cycle + 1], y, pr, gx, gy, w20, dryden, dt)
+            _add_aero(y, pr, c, xdot_next, aux_next)
+        else:
+            _rhs(y, ur, pr, c, xdot, aux)
         f_end[:] = aux[0:3]
         if geometry:
             arm_x, arm_y, arm_z = arm_from_cm(imu_x, imu_y, imu_z, y, pr, c)
@@ -398,6 +430,11 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             _to_unit(ip, dv_true)
         imu_measure(ip, dth_true, dv_true, dt, rate_lim, imu_noise[cycle + 1], dth, dv)
         f_b[:] = f_end
+        if gusts:  # the next cycle starts under its own gust
+            xdot[:] = xdot_next
+            f_b[:] = aux_next[0:3]
+            if geometry:
+                lever_arm_force(f_b, xdot, y, arm_x, arm_y, arm_z)
         xb, xn = xn, xb
         t = t + dt
         x = xb[0]
@@ -411,10 +448,11 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             rec_truth[cycle, :nx] = x
             rec_truth[cycle, nx:] = aux[3:7]
         if not contact:
-            if near and (feet_ground(x, pr, feet_from_cm(feet, feet_cm, x, pr, c), tp, heights,
-                                     planes, clear_m) if rough
-                         else foot_heights(x, feet_from_cm(feet, feet_cm, x, pr, c) if moving_cm
-                                           else feet, gx, gy, heights)) <= 0.0:
+            planes_ahead = near and rough
+            if near and (feet_ground(x, pr, feet_from_cm(feet, feet_cm, x, pr, c), tp,
+                                     heights, planes, clear_m) if rough
+                         else foot_heights(x, _feet_now(feet, feet_cm, x, pr, c, moving_cm), gx,
+                                           gy, heights)) <= 0.0:
                 t_contact = t
                 x_contact[:] = x
                 x_contact_row[:] = xn[0]  # before the step, as the navigation of the row

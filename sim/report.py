@@ -65,7 +65,8 @@ class TouchdownReport:
     lte_fuel_to_contact_kg: float
     """[kg] burnt by the stabilisation engines (LTE) from separation to the first foot contact."""
     fuel_by_mode_kg: dict[int, float]
-    """[kg] burnt in each mode ip = 8..11 entered after separation."""
+    """[kg] burnt in each mode ip = 8..11 entered, the first from the separation itself: they add
+    up to ``fuel_from_separation_kg``."""
     withdrawal_judged: bool
     """The withdrawal limit was judged: the paper requires the manoeuvre (the drift at loop
     closure was below Vn_min, so the horizontal-speed program flew it) and a limit is set."""
@@ -194,8 +195,11 @@ def make_report(scenario: Scenario, x_contact: np.ndarray, x_final: np.ndarray,
     nan3 = (math.nan,) * 3
     m_sep = float(x_sep[layout.MASS]) if x_sep is not None else math.nan
     after = sorted(ip for ip in mode_mass_kg if ip >= 8)
-    ends = [mode_mass_kg[ip] for ip in after[1:]] + [float(x_final[layout.MASS])]
-    by_mode = {ip: mode_mass_kg[ip] - end for ip, end in zip(after, ends)}
+    starts = [mode_mass_kg[ip] for ip in after]
+    if after and math.isfinite(m_sep):  # the first mode from the separation itself: with the
+        starts[0] = m_sep  # actuator latency it acts cycles after ip = 8 began, under the riser
+    ends = starts[1:] + [float(x_final[layout.MASS])]
+    by_mode = {ip: start - end for ip, start, end in zip(after, starts, ends)}
     t_sep_s = t_sep if math.isfinite(t_sep) else 0.0
     modes = {ip: tm - t_sep_s for ip, tm in mode_times_s.items()}
     t_end = t_contact if math.isfinite(t_contact) else t

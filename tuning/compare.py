@@ -119,19 +119,9 @@ def _heuristic(r: TouchdownReport) -> dict[str, Any]:
 
 
 def _fuel_by_mode_from_separation(r: TouchdownReport) -> dict[str, float]:
-    """Return the fuel of each mode [kg] from the separation on, keyed by ``str(ip)``.
-
-    The report's modes begin when the software enters them; with the computer's actuator
-    latency (docs/design.md, "The world") the separation acts that many cycles after ip = 8
-    began, under the riser, at the warm-up's thrust: that fuel is not the flight's from
-    separation, so the first mode starts at the separation mass and the modes add up to
-    ``fuel_from_separation_kg``.
-    """
-    by_mode = {str(ip): r.fuel_by_mode_kg.get(ip, 0.0) for ip in MODES}
-    first = str(min(r.fuel_by_mode_kg, default=MODES[0]))
-    if first in by_mode:
-        by_mode[first] -= sum(r.fuel_by_mode_kg.values()) - r.fuel_from_separation_kg
-    return by_mode
+    """Return the fuel of each mode [kg] from the separation on, keyed by ``str(ip)`` (0 for a
+    mode not flown): the report's modes add up to ``fuel_from_separation_kg``."""
+    return {str(ip): r.fuel_by_mode_kg.get(ip, 0.0) for ip in MODES}
 
 
 NULL_OPTIMUM = dict.fromkeys(("optimal_fuel_kg", "bound_fuel_kg", "upper_fuel_kg", "ratio",

@@ -215,18 +215,15 @@ def check_dispersed_sensors(dispersions: Dispersions, sensors: SensorParams) -> 
             ("actuator_latency_extra_cycles", sensors.latency.actuator_cycles,
              "actuator_cycles")):
         d = entries[name]
-        most = d.a if d.distribution == "constant" else d.b
+        most = _support(d)[1]
         if base + most > LATENCY_MAX_CYCLES:
-            key = "value" if d.distribution == "constant" else "high"
-            raise ConfigError(f"{name}.{key}", f"the sensor file's latency.{field_name} ({base}) "
+            raise ConfigError(_high_key(d), f"the sensor file's latency.{field_name} ({base}) "
                               f"+ {most:g} must be <= {LATENCY_MAX_CYCLES} cycles (one second)")
     for name, key, rows in (
             ("imu_position_error_B_m", "imu.position_B_m", (sensors.imu.position_B_m,)),
             ("dvdm_antenna_position_error_B_m", "dvdm.antenna_positions_B_m",
              sensors.dvdm.antenna_positions_B_m)):
-        d = entries[name]  # the farthest a draw goes: a normal one to the clip of its range
-        reach = {"constant": abs(d.a), "uniform": max(abs(d.a), abs(d.b))}.get(
-            d.distribution, max(abs(v) for v in RANGES[name]))
+        reach = max(abs(v) for v in _support(entries[name]))
         if max(abs(v) for row in rows for v in row) + reach > ENVELOPE_M:
             raise ConfigError(name, f"the sensor file's {key} moved by up to {reach:g} m (the "
                               "largest error a case can draw) must stay within the lander's "
@@ -234,15 +231,20 @@ def check_dispersed_sensors(dispersions: Dispersions, sensors: SensorParams) -> 
 
 
 def _support(d: Dispersion) -> tuple[float, float]:
-    """Return the (lowest, highest) value a draw of ``d`` takes (SI; normal: mean -+ sigma3)."""
+    """Return the (lowest, highest) value a draw of ``d`` takes (SI).
+
+    A normal draw beyond 3 sigma is clipped to the quantity's plausible range
+    (:mod:`sim.campaign.dispersions`), so that range is its support, not mean -+ 3 sigma.
+    """
     if d.distribution == "constant":
         return d.a, d.a
-    return (d.a, d.b) if d.distribution in ("uniform", "integer") else (d.a - d.b, d.a + d.b)
+    return (d.a, d.b) if d.distribution in ("uniform", "integer") else RANGES[d.name]
 
 
 def _high_key(d: Dispersion) -> str:
     """Return the file key of the entry of ``d`` that sets the highest value a draw takes."""
-    return f"{d.name}.{dict(uniform='high', normal='mean').get(d.distribution, 'value')}"
+    key = {"uniform": "high", "integer": "high", "normal": "sigma3"}.get(d.distribution, "value")
+    return f"{d.name}.{key}"
 
 
 def config_hash(config: CampaignConfig) -> str:

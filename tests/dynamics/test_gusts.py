@@ -22,7 +22,7 @@ import numba
 import numpy as np
 import pytest
 
-from marsbrake.dynamics.gusts import dryden_low_altitude, gust_step
+from marsbrake.dynamics.gusts import dryden_low_altitude, dryden_memo, gust_step
 from marsbrake.dynamics.sensors import load_sensors
 from marsbrake.sim.noise import SensorNoise
 from marsbrake.sim.scenario import load_scenario
@@ -40,6 +40,17 @@ FT_M = 0.3048
 ])
 def test_dryden_low_altitude_intensities_and_scale_lengths(h_m, w20, expected):
     assert dryden_low_altitude(h_m, w20) == pytest.approx(expected, rel=1e-6)
+
+
+def test_the_flight_loops_kept_dryden_values_are_the_models_to_the_bit():
+    """The loop keeps the values at the band's ends (``dryden_memo``): a descent through the band
+    and back out of it gives dryden_low_altitude's numbers at every height, and reuses them only
+    at the ends (the memo's held height)."""
+    memo = np.full(5, np.nan)
+    heights = np.concatenate([np.linspace(800.0, 0.2, 997), [0.2, 0.1, 400.0, 500.0]])
+    for h in heights:
+        assert dryden_memo(h, 7.5, memo) == dryden_low_altitude(h, 7.5)
+    assert memo[0] == 1000.0  # the last two heights are above the band
 
 
 @numba.njit

@@ -13,6 +13,9 @@ Expected values and their sources:
   of mass, to the trapezoid's 1e-6), and
   the fuel to rest exceeds the braking fuel to contact by the Stop, the tail-off and the LTE: the
   0.09-0.19 kg of LTE fuel that issue 24 measured (fuel to rest less than 1 % above).
+* The fuel by mode (ip = 8..11) adds up to the fuel from separation to rest, to rounding: the
+  first mode starts at the separation mass, which with the actuator latency of the default world
+  is reached one cycle after ip = 8 began (at the warm-up's thrust, about 0.014 kg at 0.6.0).
 """
 
 from __future__ import annotations
@@ -72,3 +75,10 @@ def test_the_two_make_the_mass_lost_to_contact(landing):
         lost_kg, rel=REL_TRAPEZOID)
     tail_kg = r.fuel_from_separation_kg - r.braking_fuel_to_contact_kg
     assert r.lte_fuel_to_contact_kg < tail_kg < 0.01 * r.fuel_from_separation_kg
+
+
+def test_the_fuel_by_mode_adds_up_to_the_fuel_from_separation(landing):
+    r = landing.report
+    assert min(r.fuel_by_mode_kg) == 8
+    assert sum(r.fuel_by_mode_kg.values()) == pytest.approx(r.fuel_from_separation_kg,
+                                                            rel=REL_ROUNDING)

@@ -212,6 +212,23 @@ def test_rocks_larger_than_the_lander_exit_2_before_any_flight(tmp_path, capsys,
                           world=World(terrain=False)).world == World(terrain=False)
 
 
+def test_a_normal_rock_size_is_judged_at_the_clip_of_its_range(tmp_path, capsys):
+    """A normal draw beyond 3 sigma is clipped to the quantity's range (0.1-5 m), not to
+    mean +- 3 sigma: 1.0 +- 0.1 m can draw a 5 m rock, past the footprint, so it is refused
+    (and the smallest rock, 5 cm, stays below the clip's lower end, 0.1 m)."""
+    data = tomlio.read_table(DEFAULT_DISPERSIONS)
+    data["terrain_rock_diameter_min_m"]["value"] = 0.05
+    data["terrain_rock_diameter_max_m"] = {"distribution": "normal", "mean": 1.0, "sigma3": 0.1}
+    path = tmp_path / "d.toml"
+    path.write_text(tomlio.dumps_table(data))
+    assert main(["montecarlo", "--n", "2", "--world", "terrain", "--dispersions", str(path),
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "terrain_rock_diameter_max_m.sigma3" in err and "larger than the lander" in err
+    assert not (tmp_path / "run").exists()
+
+
 def test_terrain_dispersions_are_drawn_and_reach_the_case():
     d = load_dispersions()
     rng = np.random.default_rng(7)
