@@ -1,4 +1,4 @@
-"""The same campaign flown by two revisions of the code: how far a change that is not exact moves it.
+"""The same campaign flown by two revisions of the code: how far a change not exact moves it.
 
 A change to the flight software that is not exact to the bit (the IMU's force read under the next
 cycle's gust, a step size) is judged on dispersed cases of the search stream, never the holdout:

@@ -46,10 +46,10 @@ from numba.extending import intrinsic
 import marsbrake.dynamics.gusts as gusts_mod
 import marsbrake.dynamics.plant as plant_mod
 import marsbrake.dynamics.plant_aero as aero_mod
-import marsbrake.dynamics.plant_mass as mass_mod
-import marsbrake.dynamics.terrain_queries as terrain_mod
 import marsbrake.dynamics.plant_loads as loads_mod
+import marsbrake.dynamics.plant_mass as mass_mod
 import marsbrake.dynamics.sensors as sensors_mod
+import marsbrake.dynamics.terrain_queries as terrain_mod
 import marsbrake.gnc.control as control_mod
 import marsbrake.gnc.dvdm_geometry as geometry_mod
 import marsbrake.gnc.eskf as eskf_mod
@@ -59,6 +59,7 @@ import marsbrake.gnc.onboard as onboard_mod
 import marsbrake.sim.campaign.case as case_mod
 import marsbrake.sim.flight as flight_mod
 import marsbrake.sim.flight_kernel as kernel_mod
+import marsbrake.sim.flight_parts as parts_mod
 from marsbrake.dynamics import layout
 from marsbrake.sim.campaign import CampaignConfig
 from marsbrake.sim.campaign.dispersions import Dispersions
@@ -110,7 +111,7 @@ KERNEL_BLOCKS = {  # label: the functions whose calls it times (their own time, 
     "world: terrain the beams meet": [sensors_mod.dvdm_measure_rough],
     "world: moving centre of mass, IMU lever arm, mounting": [
         mass_mod.arm_from_cm, mass_mod.feet_from_cm, sensors_mod.lever_arm_force,
-        kernel_mod._to_unit],
+        parts_mod.to_imu_axes],
     "onboard cycle: the rest (touch map, commands, small helpers)": [onboard_mod.onboard_cycle],
     "flight loop: the rest (touch, faults, limits, IMU increments)": [kernel_mod.fly_arrays],
 }
@@ -632,8 +633,8 @@ def main(argv: list[str] | None = None) -> None:
         idx = [labels.index(k) for k in part]
         kernel_rows += [(labels[j], scale * part_s * 1e6 * ctx[j] / ctx[idx].sum()) for j in idx]
 
-    print(f"{a.cases} campaign cases (seed {a.seed}, world {a.world}); each figure is a case's least time over "
-          f"{a.repeat} passes, averaged over the cases")
+    print(f"{a.cases} campaign cases (seed {a.seed}, world {a.world}); each figure is a case's "
+          f"least time over {a.repeat} passes, averaged over the cases")
     print(f"the instrumented kernel flies every case to the plain kernel's bits: {identical}; "
           f"the replayed onboard software ends in the kernel's state: {replayed}")
     onboard_ctx = ctx[[labels.index(k) for k in onboard]].sum()

@@ -109,8 +109,11 @@ def _rhs(x, u, p, c, xdot, aux):
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs_but_aero(x, u, p, c, xdot, aux):
-    """:func:`_rhs` without the aerodynamic load: with :func:`_add_aero` after it, :func:`_rhs`
-    number for number (the flight loop adds the load under two gusts to one evaluation)."""
+    """Compute :func:`_rhs` without the aerodynamic load.
+
+    With :func:`_add_aero` after it, :func:`_rhs` number for number: the flight loop adds the
+    load under two gusts to one evaluation of the rest.
+    """
     riser = u[12] != 0.0
     legs = p[30] != 0.0 and _near_ground(x, p, c)
     if not (riser or legs):

@@ -148,9 +148,10 @@ def feet_ground(x, p, feet, tp, heights, planes, clear_m):
     ``planes`` (12,) receives each foot's tangent plane as ``p[FOOT_GROUND]`` reads it
     (``dz, dgx, dgy`` on the case's plane ``p[GROUND_GRADIENT]``). ``feet`` (4, 3) the feet from
     the case's centre of mass, body axes, where the plant has them
-    (:func:`dynamics.plant_mass.feet_from_cm`). A foot higher than ``clear_m`` over the highest the terrain rises
-    (``tp[T_RELIEF]`` above the plane) is not looked up: its height is given as that lower
-    bound, above ``clear_m``, and its plane is the case's (zeros), which it cannot reach either.
+    (:func:`dynamics.plant_mass.feet_from_cm`). A foot higher than ``clear_m`` over the highest
+    the terrain rises (``tp[T_RELIEF]`` above the plane) is not looked up: its height is given
+    as that lower bound, above ``clear_m``, and its plane is the case's (zeros), which it cannot
+    reach either.
     """
     q0, q1, q2, q3 = x[6], x[7], x[8], x[9]
     r0, r1, r2 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * (q1 * q2 - q0 * q3), \

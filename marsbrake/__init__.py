@@ -29,7 +29,7 @@ from typing import Any
 __version__ = "0.7.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "16432d78802d05a23da47dbe6451a8ee135c7e5d426a55220c780a772ae3423b"
+FLIGHT_SOURCE_SHA256 = "d462b0761d48a2dc93584e1d8d49ee609e3ac2209d463f800a5648c34f9ff2cf"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m

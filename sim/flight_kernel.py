@@ -57,7 +57,7 @@ import numba
 import numpy as np
 
 from marsbrake.dynamics import layout
-from marsbrake.dynamics.gusts import W20_HEIGHT_M, dryden_low_altitude, dryden_memo, gust_step
+from marsbrake.dynamics.gusts import W20_HEIGHT_M, dryden_low_altitude
 from marsbrake.dynamics.plant import (
     _add_aero,
     _drive_rates,
@@ -71,7 +71,6 @@ from marsbrake.dynamics.plant_loads import _legs_over
 from marsbrake.dynamics.plant_mass import arm_from_cm, feet_from_cm
 from marsbrake.dynamics.rough_terrain import T_ON
 from marsbrake.dynamics.sensors import (
-    I_MIS,
     I_POS,
     I_RATE_LIM,
     V_ANT_B,
@@ -97,6 +96,16 @@ from marsbrake.gnc.onboard import (
     M_TCD,
     onboard_cycle,
     telemetry_row,
+)
+
+from .flight_parts import (
+    delayed_row,
+    feet_now,
+    in_window,
+    ring_row,
+    step_gust,
+    tilt_deg,
+    to_imu_axes,
 )
 
 PLANT_SUBSTEPS = 2
@@ -136,57 +145,6 @@ N_TRUTH = layout.NX + 4
 # a row of what the sensors give the software: IMU increments, the DVDM poll, the touch sensors
 S_DTH, S_DV, S_POLL, S_BEAM, S_RANGE, S_VEL, S_VALID, S_TOUCH = 0, 3, 6, 7, 8, 9, 10, 11
 S_SIZE = 19
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _in(t0, t, t1):
-    return t0 <= t < t1
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _to_unit(ip, v):
-    """Rotate ``v`` (3,) in place from the body axes into the IMU's (``ip[I_MIS]``)."""
-    a, b, c = v[0], v[1], v[2]
-    for i in range(3):
-        v[i] = ip[I_MIS + 3 * i] * a + ip[I_MIS + 3 * i + 1] * b + ip[I_MIS + 3 * i + 2] * c
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def ring_row(ring, cycle):
-    """The row of a delay ring (k + 1, m) that cycle ``cycle`` writes."""
-    return ring[cycle % ring.shape[0]]
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def delayed_row(ring, cycle):
-    """The row of a delay ring (k + 1, m) that cycle ``cycle`` reads: the one written k cycles
-    before, or the first row while fewer than k have been written (a pure delay of k cycles)."""
-    return ring[max(cycle - (ring.shape[0] - 1), 0) % ring.shape[0]]
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _feet_now(feet, feet_cm, x, p, c, moving_cm):
-    """The feet (4, 3) the touch sensors are at: from the centre of mass at ``x`` when it moves
-    (``feet_cm`` receives them), else ``feet``, from the reference point."""
-    return feet_from_cm(feet, feet_cm, x, p, c) if moving_cm else feet
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _tilt_deg(x):
-    """[deg] angle of X_b from the vertical Z_l."""
-    return math.degrees(math.acos(min(1.0, max(-1.0, 2 * (x[7] * x[9] - x[6] * x[8])))))
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _step_gust(gust, noise, x, pr, gx, gy, w20, memo, dt):
-    """Advance the gust (3,) over a cycle from the state ``x`` and set it in ``pr[GUST_L]``
-    (``memo``: :func:`dynamics.gusts.dryden_memo`'s)."""
-    h = height(x, gx, gy)
-    s = wind_fraction(h, pr[layout.WIND_LAYER_M], pr[layout.ROUGHNESS_M])
-    ax, ay, az = x[3] - s * pr[35] - gust[0], x[4] - s * pr[36] - gust[1], x[5] - gust[2]
-    sh, sv, lh, lv = dryden_memo(h, w20, memo)
-    gust_step(gust, noise, sh, sv, lh, lv, math.sqrt(ax * ax + ay * ay + az * az), dt)
-    pr[39], pr[40], pr[41] = gust[0], gust[1], gust[2]  # p[GUST_L]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -266,8 +224,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
         dv_true[i] = f_b[i] * dt
         dth_true[i] = xb[0, 10 + i] * dt
     if geometry:
-        _to_unit(ip, dth_true)
-        _to_unit(ip, dv_true)
+        to_imu_axes(ip, dth_true)
+        to_imu_axes(ip, dv_true)
     imu_measure(ip, dth_true, dv_true, dt, ip[I_RATE_LIM], imu_noise[0], dth, dv)
     dvdm_lost = False
     max_tilt = max_dp = 0.0
@@ -286,7 +244,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             return
         x = xb[0]
         t_rel = t - t_sep if separated else -math.inf
-        rate_lim = cs[P_SAT_LIMIT] if _in(cs[P_SAT_T0], t_rel, cs[P_SAT_T1]) else ip[I_RATE_LIM]
+        saturated = in_window(cs[P_SAT_T0], t_rel, cs[P_SAT_T1])
+        rate_lim = cs[P_SAT_LIMIT] if saturated else ip[I_RATE_LIM]
         poll = cycle % poll_cycles == 0
         s_beam, s_range, s_vel, s_valid = 0, math.nan, math.nan, False
         if poll:
@@ -305,7 +264,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             dvdm_lost = dvdm_lost or height(x, gx, gy) <= cs[P_LOST_ABOVE]
             blocked = dvdm_lost or (beam == cs[P_LOST_BEAM] and t_rel >= cs[P_LOST_BEAM_T])
             for j in range(outages.shape[0]):
-                if outages[j, 0] == beam and _in(outages[j, 1], t_rel, outages[j, 2]):
+                if outages[j, 0] == beam and in_window(outages[j, 1], t_rel, outages[j, 2]):
                     blocked = True
             s_beam, s_valid = beam, lock and not blocked
             beam = (beam + 1) % 3
@@ -324,13 +283,13 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
         planes_ahead = False
         if near:
             if not rough:
-                foot_heights(x, _feet_now(feet, feet_cm, x, pr, c, moving_cm), gx, gy, heights)
+                foot_heights(x, feet_now(feet, feet_cm, x, pr, c, moving_cm), gx, gy, heights)
             for i in range(4):
                 touch[2 * i] = touch[2 * i + 1] = 1.0 if heights[i] <= cs[P_TRIGGER] else 0.0
         else:
             touch[:] = 0.0
         for j in range(chatter.shape[0]):  # a spurious "contact" of one sensor, in height bands
-            if _in(chatter[j, 1], h_true, chatter[j, 2]):
+            if in_window(chatter[j, 1], h_true, chatter[j, 2]):
                 touch[2 * int(chatter[j, 0])] = 1.0
         if sensor_delay == 0:
             onboard_cycle(o, ns, beams, nc, us, ks, timers, g, dth, dv, poll, s_beam, s_range,
@@ -414,7 +373,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             xdot_next[:] = xdot  # evaluation of everything but the aerodynamic load
             aux_next[:] = aux
             _add_aero(y, pr, c, xdot, aux)
-            _step_gust(gust, gust_noise[cycle + 1], y, pr, gx, gy, w20, dryden, dt)
+            step_gust(gust, gust_noise[cycle + 1], y, pr, gx, gy, w20, dryden, dt)
             _add_aero(y, pr, c, xdot_next, aux_next)
         else:
             _rhs(y, ur, pr, c, xdot, aux)
@@ -426,8 +385,8 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             dth_true[i] = 0.5 * (x[10 + i] + y[10 + i]) * dt
             dv_true[i] = 0.5 * (f_b[i] + f_end[i]) * dt
         if geometry:
-            _to_unit(ip, dth_true)
-            _to_unit(ip, dv_true)
+            to_imu_axes(ip, dth_true)
+            to_imu_axes(ip, dv_true)
         imu_measure(ip, dth_true, dv_true, dt, rate_lim, imu_noise[cycle + 1], dth, dv)
         f_b[:] = f_end
         if gusts:  # the next cycle starts under its own gust
@@ -441,7 +400,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
         n_flown = cycle + 1
         contact = not math.isnan(t_contact)
         if separated and not contact:
-            max_tilt = max(max_tilt, _tilt_deg(x))
+            max_tilt = max(max_tilt, tilt_deg(x))
             max_dp = max(max_dp, abs(aux[3] - aux[5]), abs(aux[4] - aux[6]))
         if record:
             telemetry_row(o, ns, nc, us, ks, cmd, rec_tm[cycle])
@@ -451,7 +410,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             planes_ahead = near and rough
             if near and (feet_ground(x, pr, feet_from_cm(feet, feet_cm, x, pr, c), tp,
                                      heights, planes, clear_m) if rough
-                         else foot_heights(x, _feet_now(feet, feet_cm, x, pr, c, moving_cm), gx,
+                         else foot_heights(x, feet_now(feet, feet_cm, x, pr, c, moving_cm), gx,
                                            gy, heights)) <= 0.0:
                 t_contact = t
                 x_contact[:] = x
@@ -463,7 +422,7 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             still = speed < cs[P_REST_SPEED] and rate < cs[P_REST_RATE] and not on
             rest_s = rest_s + dt if still else 0.0
             rested = rest_s >= cs[P_REST_HOLD_S] - 1e-9
-            if rested or _tilt_deg(x) > 90.0 or t - t_contact >= cs[P_AFTER_S] - 1e-9:
+            if rested or tilt_deg(x) > 90.0 or t - t_contact >= cs[P_AFTER_S] - 1e-9:
                 done = True
                 break
     if not done and cause == 0 and math.isnan(t_contact):  # never reached the ground

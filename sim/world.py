@@ -109,8 +109,10 @@ acts in the cycle it reads, the sensors at the centre of mass)."""
 
 
 def parse_world(text: str, key: str = "--world") -> World:
-    """Return the world of ``all`` (every effect, the default world), ``none`` (:data:`VACUUM`)
-    or a comma-separated list of the effects on.
+    """Return the world a ``--world`` value names.
+
+    ``all`` (every effect, the default world), ``none`` (:data:`VACUUM`) or a comma-separated
+    list of the effects on.
 
     Raises
     ------

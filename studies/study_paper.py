@@ -20,7 +20,6 @@ land within every limit.
 from __future__ import annotations
 
 import dataclasses
-
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -84,9 +83,11 @@ PAPER = (
 
 
 def fig10_scenario():
-    """Fig. 10's landing: ``paper-withdrawal`` without drift or perturbations, in the paper's
-    vacuum (:data:`sim.world.VACUUM`): the figure is the programme's process alone, and its
-    closed forms are of the thrust alone (``tests/sim/test_fig10.py``)."""
+    """Return Fig. 10's landing: ``paper-withdrawal`` without drift or perturbations.
+
+    In the paper's vacuum (:data:`sim.world.VACUUM`): the figure is the programme's process
+    alone, and its closed forms are of the thrust alone (``tests/sim/test_fig10.py``).
+    """
     return dataclasses.replace(load_scenario("paper-withdrawal").with_state(
         drift_m_s=0.0, body_rate_B_rad_s=(0.0, 0.0, 0.0), cm_offset_B_m=(0.0, 0.0, 0.0),
         nav_attitude_error_rad=(0.0, 0.0, 0.0)), world=VACUUM)

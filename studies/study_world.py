@@ -40,7 +40,8 @@ def run(out_dir: Path, quick: bool, workers: int) -> int:
                      + ", ".join(f"{k} {v}" for k, v in data["slices"].items())
                      + f"; code {code_digest()}). `vacuum`: no effect (the paper's model); "
                      "`all`: every effect, the default world; `aerodynamics`: the lander's drag; "
-                     "`wind`: the log-law mean wind on it; `gusts`: Dryden gusts on that wind; `latency`: the computer's "
+                     "`wind`: the log-law mean wind on it; `gusts`: Dryden gusts on that wind; "
+                     "`latency`: the computer's "
                      "delays, one cycle from the sensors and one to the actuators (the sensor "
                      "file's `[latency]`); `sensor_geometry`: the IMU's lever arm and "
                      "misalignment and the DVDM's antennas where the sensor file mounts them; "

@@ -119,8 +119,10 @@ def _heuristic(r: TouchdownReport) -> dict[str, Any]:
 
 
 def _fuel_by_mode_from_separation(r: TouchdownReport) -> dict[str, float]:
-    """Return the fuel of each mode [kg] from the separation on, keyed by ``str(ip)`` (0 for a
-    mode not flown): the report's modes add up to ``fuel_from_separation_kg``."""
+    """Return the fuel of each mode [kg] from the separation on, keyed by ``str(ip)``.
+
+    0 for a mode not flown; the report's modes add up to ``fuel_from_separation_kg``.
+    """
     return {str(ip): r.fuel_by_mode_kg.get(ip, 0.0) for ip in MODES}
 
 

@@ -29,7 +29,6 @@ TCD angle).
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time
 

@@ -19,7 +19,7 @@ Expected values, each a closed form of a pure delay of k cycles of dt = 10 ms:
   ``L(s) = (K_T / m) (S_vr s + S_int) / s^2`` (the drive and thrust lags apart), whose crossover
   ``|L(j w_c)| = 1`` is the root of ``w^4 - a^2 w^2 - b^2 = 0``, ``a = K_T S_vr / m``,
   ``b = K_T S_int / m``: w_c = 1.1564 rad/s. The delay rings of the flight loop
-  (``sim.flight_kernel.ring_row`` / ``delayed_row``), driven there with a sampled sinusoid, give
+  (``sim.flight_parts.ring_row`` / ``delayed_row``), driven there with a sampled sinusoid, give
   it back with gain 1 and phase ``-w_c k dt``: the one cycle each way of the sensor file costs
   ``2 w_c dt`` = 1.325 deg of the loop's phase margin.
 """
@@ -39,7 +39,8 @@ from marsbrake.gnc.navigation import NavigationConfig
 from marsbrake.gnc.telemetry import T_FIXES, T_SEPARATE, T_T
 from marsbrake.sim.campaign.faults import FaultDraw
 from marsbrake.sim.flight import fly, fly_packed, pack_case
-from marsbrake.sim.flight_kernel import R_T_SEP, delayed_row, ring_row
+from marsbrake.sim.flight_kernel import R_T_SEP
+from marsbrake.sim.flight_parts import delayed_row, ring_row
 from marsbrake.sim.scenario import load_scenario
 from marsbrake.sim.world import VACUUM, World
 from marsbrake.tomlio import ConfigError

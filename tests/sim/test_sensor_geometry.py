@@ -36,7 +36,7 @@ from marsbrake.dynamics.sensors import (
     pack_imu,
 )
 from marsbrake.sim.flight import fly
-from marsbrake.sim.flight_kernel import _to_unit
+from marsbrake.sim.flight_parts import to_imu_axes
 from marsbrake.sim.scenario import load_scenario
 from marsbrake.sim.world import VACUUM, World
 from marsbrake.tomlio import ConfigError
@@ -65,7 +65,7 @@ def test_a_misaligned_imu_reads_the_body_vector_turned():
     imu = dataclasses.replace(SENSORS.imu, misalignment_B_rad=(0.0, 0.0, delta))
     ip = pack_imu(imu, geometry=True)
     v = np.array([1.0, 0.0, 0.0])
-    _to_unit.py_func(ip, v)
+    to_imu_axes.py_func(ip, v)
     assert v == pytest.approx((math.cos(delta), -math.sin(delta), 0.0), abs=1e-15)
     assert np.array_equal(pack_imu(imu)[I_MIS:I_MIS + 9], np.eye(3).ravel())  # switch off
 

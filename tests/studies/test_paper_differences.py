@@ -4,7 +4,8 @@ The figures are those of ``marsbrake study paper`` (``studies/study_paper.py``);
 variants and reasoning are ``studies/paper_differences.py`` and ``docs/paper.md``, "Where ours
 differs from the paper, measured". The shares below were measured with
 ``python -m marsbrake.studies.paper_differences`` (paper gains, default navigation, sensor noise
-of seed 0, version 0.6.0: the default world, every effect on); share = (ours - ours with the cause removed) / (ours - paper).
+of seed 0, version 0.6.0: the default world, every effect on); share = (ours - ours with the
+cause removed) / (ours - paper).
 """
 
 import functools
