@@ -58,6 +58,11 @@ def _number(text: str) -> float:
         return float("nan")
 
 
+def _landed(text: str) -> bool:
+    """A ``success`` cell of cases.csv (written 1/0)."""
+    return text.strip().lower() in ("1", "true")
+
+
 def compare(before: dict, after: dict, limits: TouchdownLimits) -> dict:
     """p99 and largest change of each quantity (over its limit); flips and differing causes."""
     ids = sorted(before)
@@ -69,9 +74,9 @@ def compare(before: dict, after: dict, limits: TouchdownLimits) -> dict:
         d = np.abs(a[both] - b[both]) / (getattr(limits, limit_name) if limit_name else 1.0)
         out[column] = (float(np.percentile(d, 99)), float(np.max(d))) if d.size else (0.0, 0.0)
     out["flips"] = [(i, before[i]["cause"] or "landed", after[i]["cause"] or "landed")
-                    for i in ids if before[i]["success"] != after[i]["success"]]
+                    for i in ids if _landed(before[i]["success"]) != _landed(after[i]["success"])]
     out["causes_differ"] = sum(before[i]["cause"] != after[i]["cause"] for i in ids)
-    out["landed"] = tuple(sum(r[i]["success"] == "True" for i in ids) for r in (before, after))
+    out["landed"] = tuple(sum(_landed(r[i]["success"]) for i in ids) for r in (before, after))
     return out
 
 

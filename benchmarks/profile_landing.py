@@ -90,7 +90,8 @@ def _at(typingctx, address):
 
 KERNEL_BLOCKS = {  # label: the functions whose calls it times (their own time, callees apart)
     "plant: RK4 steps": [plant_mod._rk4_inplace],
-    "plant: right-hand side for the IMU's force (loop)": [plant_mod._rhs],
+    "plant: right-hand side for the IMU's force (loop)": [plant_mod._rhs, plant_mod._rhs_but_aero,
+                                                          plant_mod._add_aero],
     "sensors: IMU": [sensors_mod.imu_measure],
     "sensors: DVDM beam": [sensors_mod.dvdm_measure],
     "sensors: feet heights": [sensors_mod.foot_heights],
@@ -106,12 +107,12 @@ KERNEL_BLOCKS = {  # label: the functions whose calls it times (their own time, 
                           control_mod.c3_observe_drift],
     "telemetry: TMI row": [onboard_mod.telemetry_row],
     "world: gusts (Dryden intensities, Markov step, log-law)": [
-        gusts_mod.dryden_low_altitude, gusts_mod.gust_step, aero_mod.wind_fraction],
+        gusts_mod.dryden_low_altitude, parts_mod.step_gust, aero_mod.wind_fraction],
     "world: terrain under the feet": [terrain_mod.feet_ground],
     "world: terrain the beams meet": [sensors_mod.dvdm_measure_rough],
     "world: moving centre of mass, IMU lever arm, mounting": [
-        mass_mod.arm_from_cm, mass_mod.feet_from_cm, sensors_mod.lever_arm_force,
-        parts_mod.to_imu_axes],
+        mass_mod.arm_from_cm, mass_mod.feet_from_cm, parts_mod.feet_now,
+        sensors_mod.lever_arm_force, parts_mod.to_imu_axes],
     "onboard cycle: the rest (touch map, commands, small helpers)": [onboard_mod.onboard_cycle],
     "flight loop: the rest (touch, faults, limits, IMU increments)": [kernel_mod.fly_arrays],
 }
