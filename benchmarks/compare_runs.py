@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -34,12 +35,16 @@ HEADER = ("| run | cases | vertical | horizontal | tilt | fuel fraction | withdr
           "before / after | flips | causes differ |\n|---|---|---|---|---|---|---|---|---|---|")
 
 
+class UsageError(Exception):
+    """A bad argument: one line, exit 2."""
+
+
 def read_cases(run_dir: Path) -> tuple[dict, dict]:
     """Return the run's rows by case id and its summary (``summary.json``)."""
     cases, summary = run_dir / "cases.csv", run_dir / "summary.json"
     for f in (cases, summary):
         if not f.is_file():
-            raise SystemExit(f"marsbrake: error: {f}: no such file (a montecarlo --out directory)")
+            raise UsageError(f"{f}: no such file (a montecarlo --out directory)")
     with cases.open(newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader)
@@ -93,13 +98,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("after", type=Path, help="run directory of the same campaign after it")
     ap.add_argument("--label", default="", help="the table row's label (default: the gains)")
     a = ap.parse_args(argv)
-    before, s_before = read_cases(a.before)
-    after, s_after = read_cases(a.after)
-    if sorted(before) != sorted(after):
-        raise SystemExit("marsbrake: error: the two runs do not fly the same case ids")
-    if s_before["config"] != s_after["config"]:
-        raise SystemExit("marsbrake: error: the two runs' summary.json configurations differ: "
-                         "not the same campaign")
+    try:
+        before, s_before = read_cases(a.before)
+        after, s_after = read_cases(a.after)
+        if sorted(before) != sorted(after):
+            raise UsageError("the two runs do not fly the same case ids")
+        if s_before["config"] != s_after["config"]:
+            raise UsageError("the two runs' summary.json configurations differ: not the same "
+                             "campaign")
+    except UsageError as err:
+        print(f"compare_runs: error: {err}", file=sys.stderr)
+        return 2
     c = compare(before, after, TouchdownLimits(**s_after["config"]["limits"]))
     print(HEADER)
     print(row(a.label or f"seed {s_after['seed']}", len(before), c))
