@@ -102,9 +102,11 @@ def _rhs(x, u, p, c, xdot, aux):
         else:
             _rhs_free(x, u, p, c, xdot, aux)
         return
-    _rhs_loaded(x, u, p, c, xdot, aux, riser, legs)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz, ixx, iyy, izz = _rhs_loaded(
+        x, u, p, c, xdot, aux, riser, legs)
     if p[32] != 0.0:
-        _add_aero(x, p, c, xdot, aux)
+        _add_aero(x, p, c, xdot, aux, r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy,
+                  cmz, ixx, iyy, izz)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -124,7 +126,10 @@ def _rhs_but_aero(x, u, p, c, xdot, aux):
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_loaded(x, u, p, c, xdot, aux, riser, legs):
-    """:func:`_rhs` under the riser or on the legs, before the aerodynamic load."""
+    """:func:`_rhs` under the riser or on the legs, before the aerodynamic load.
+
+    Returns :func:`_rhs_core`'s rotation and mass properties.
+    """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
     rfx = rfy = rfz = rtx = rty = rtz = 0.0
     if riser:
@@ -134,8 +139,8 @@ def _rhs_loaded(x, u, p, c, xdot, aux, riser, legs):
     if legs:  # (xdot is not written by _legs)
         lfx, lfy, lfz, ltx, lty, ltz = _legs(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21,
                                              r22, xdot, False)
-    _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx, rty + lty,
-              rtz + ltz, rfx, rfy, rfz)
+    return _rhs_core(x, u, p, c, xdot, aux, rfx + lfx, rfy + lfy, rfz + lfz, rtx + ltx,
+                     rty + lty, rtz + ltz, rfx, rfy, rfz)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -147,21 +152,26 @@ def _rhs_free(x, u, p, c, xdot, aux):
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _rhs_aero(x, u, p, c, xdot, aux):
     """:func:`_rhs` with the riser detached and every foot off the ground: the aerodynamics."""
-    _rhs_core(x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    _add_aero(x, p, c, xdot, aux)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz, ixx, iyy, izz = _rhs_core(
+        x, u, p, c, xdot, aux, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    _add_aero(x, p, c, xdot, aux, r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz,
+              ixx, iyy, izz)
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _add_aero(x, p, c, xdot, aux):
+def _add_aero(x, p, c, xdot, aux, r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz,
+              ixx, iyy, izz):
     """Add the aerodynamic load's accelerations to ``xdot`` and its specific force to ``aux``.
 
     As :func:`dynamics.rigid_body.rigid_body_6dof`: ``F_L / m`` to the acceleration in L,
     ``M_B / J`` to the body rates' derivative, ``R^T F_L / m`` to the accelerometers' force.
+    The rotation ``r*`` (R_LB) and the mass properties at ``x`` are the caller's
+    (:func:`_rhs_core` returns them; the flight loop adds the load under two gusts at one
+    state), not evaluated again.
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(x)
-    fx, fy, fz, tx, ty, tz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    fx, fy, fz, tx, ty, tz = aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                                        cmx, cmy, cmz)
     inv_m = 1.0 / x[13]
-    _, _, _, ixx, iyy, izz = mass_properties(x, p, c)
     xdot[3] += fx * inv_m
     xdot[4] += fy * inv_m
     xdot[5] += fz * inv_m
@@ -178,7 +188,9 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     """Compute :func:`_rhs` given the external loads.
 
     ``el``: force on the lander in L, ``et``: its torque in B, ``rf``: the riser's part of
-    ``el`` (whose reaction acts on the canopy).
+    ``el`` (whose reaction acts on the canopy). Returns the rotation R_LB (9, row-major) and
+    the mass properties (:func:`dynamics.plant_mass.mass_properties`) it used, for the loads
+    added after it.
     """
     thrust = x[17]
     shift = _clip(thrust / (0.5 * c[_PMIN]), 0.0, 1.0) * c[_TCC_SHIFT]
@@ -255,6 +267,7 @@ def _rhs_core(x, u, p, c, xdot, aux, elx, ely, elz, etx, ety, etz, rfx, rfy, rfz
     aux[0], aux[1], aux[2] = fbx, fby, fbz
     aux[3], aux[4], aux[5], aux[6] = p1, p2, p3, p4
     aux[7], aux[8], aux[9] = tx, ty, tz
+    return r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz, ixx, iyy, izz
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -27,7 +27,6 @@ import math
 import numba
 
 from .plant_loads import _torque_of
-from .plant_mass import mass_properties
 
 # indices of the aerodynamic constants in the plant's constant vector (``plant.pack_constants``)
 _CDA, _X_CP, _RHO0, _SCALE_H = 89, 90, 91, 92
@@ -56,8 +55,12 @@ def density_kg_m3(z_m, p, c):
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Aerodynamic load on the lander: (force in L (3), torque in B (3)); zero when off."""
+def aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy, cmz):
+    """Aerodynamic load on the lander: (force in L (3), torque in B (3)); zero when off.
+
+    The rotation ``r*`` (R_LB) and the centre of mass ``cm*`` [m] at ``x`` are the caller's:
+    the plant's right-hand side has them already (:func:`dynamics.plant_mass.mass_properties`).
+    """
     on = p[32]
     if on == 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -68,7 +71,6 @@ def aero_loads(x, p, c, r00, r01, r02, r10, r11, r12, r20, r21, r22):
     speed = math.sqrt(vrx * vrx + vry * vry + vrz * vrz + 1e-18)
     k = on * 0.5 * density_kg_m3(x[2], p, c) * c[_CDA] * speed
     fx, fy, fz = -k * vrx, -k * vry, -k * vrz
-    cmx, cmy, cmz, _, _, _ = mass_properties(x, p, c)
     tx, ty, tz = _torque_of(c[_X_CP] - cmx, -cmy, -cmz, fx, fy, fz, r00, r01, r02, r10, r11,
                             r12, r20, r21, r22)
     return fx, fy, fz, tx, ty, tz

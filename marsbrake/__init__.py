@@ -26,10 +26,10 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__version__ = "0.7.0"
+__version__ = "0.8.0"
 """The package version; it moves whenever the flight software changes (``pyproject.toml`` reads
 it from here)."""
-FLIGHT_SOURCE_SHA256 = "d462b0761d48a2dc93584e1d8d49ee609e3ac2209d463f800a5648c34f9ff2cf"
+FLIGHT_SOURCE_SHA256 = "421207ae28b86d489e0a9537fccc2bc4719b3e2ac44d64e04ac1787f57afa3e6"
 """The source digest of the code a campaign flies at this version
 (:func:`marsbrake.sim.code_digest.source_digest`): ``tests/test_code_digest.py`` fails when the
 sources moved and the version did not. Record a new one with ``python -m

@@ -67,8 +67,8 @@ from marsbrake.dynamics.plant import (
     lte_mass_flow_kg_s,
 )
 from marsbrake.dynamics.plant_aero import wind_fraction
-from marsbrake.dynamics.plant_loads import _legs_over
-from marsbrake.dynamics.plant_mass import arm_from_cm, feet_from_cm
+from marsbrake.dynamics.plant_loads import _legs_over, _near_ground, rotation_LB
+from marsbrake.dynamics.plant_mass import arm_from_cm, feet_from_cm, mass_properties
 from marsbrake.dynamics.rough_terrain import T_ON
 from marsbrake.dynamics.sensors import (
     I_POS,
@@ -279,7 +279,12 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
                 planes[:] = 0.0
             for i in range(12):
                 moved = moved or foot_ground[i] != planes[i]
-                foot_ground[i] = planes[i]
+            # the planes enter the right-hand side only where a foot can reach one
+            # (_near_ground): xdot, made under the last ones, stands when no foot can reach
+            # either the last or the new
+            bore = moved and _near_ground(x, pr, c)
+            foot_ground[:] = planes
+            moved = moved and (bore or _near_ground(x, pr, c))
         planes_ahead = False
         if near:
             if not rough:
@@ -372,9 +377,13 @@ def fly_arrays(x0, p, c, cs, ip, vp, feet, tp, outages, chatter, o, ns, beams, n
             _rhs_but_aero(y, ur, pr, c, xdot, aux)  # (the next cycle's first stage), from one
             xdot_next[:] = xdot  # evaluation of everything but the aerodynamic load
             aux_next[:] = aux
-            _add_aero(y, pr, c, xdot, aux)
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_LB(y)  # (the gust moves
+            cmx, cmy, cmz, ixx, iyy, izz = mass_properties(y, pr, c)  # neither)
+            _add_aero(y, pr, c, xdot, aux, r00, r01, r02, r10, r11, r12, r20, r21, r22, cmx, cmy,
+                      cmz, ixx, iyy, izz)
             step_gust(gust, gust_noise[cycle + 1], y, pr, gx, gy, w20, dryden, dt)
-            _add_aero(y, pr, c, xdot_next, aux_next)
+            _add_aero(y, pr, c, xdot_next, aux_next, r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                      cmx, cmy, cmz, ixx, iyy, izz)
         else:
             _rhs(y, ur, pr, c, xdot, aux)
         f_end[:] = aux[0:3]

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from scipy import stats
+
 from marsbrake import tomlio
 from marsbrake.tomlio import ConfigError
 
@@ -43,6 +45,24 @@ def least_cases(probability: float, confidence: float) -> int:
     return n
 
 
+def failures_allowed(n: int, probability: float, confidence: float) -> int:
+    """Most failures in ``n`` cases whose Clopper-Pearson bound still shows ``probability``.
+
+    -1 when not even ``n`` of ``n`` shows it. The bound falls as the failures grow, so the
+    count is found by bisection on :func:`.statistics.clopper_pearson_lower`.
+    """
+    if clopper_pearson_lower(n, n, confidence) < probability:
+        return -1
+    lo, hi = 0, n  # lo failures hold, hi failures do not (n failures: bound 0)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if clopper_pearson_lower(n - mid, n, confidence) >= probability:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 @dataclass(frozen=True)
 class ClassRequirement:
     """The requirement on one class: a probability shown at a confidence on ``cases`` cases."""
@@ -55,6 +75,20 @@ class ClassRequirement:
     def least_cases(self) -> int:
         """Fewest cases that can show the requirement (:func:`least_cases`)."""
         return least_cases(self.probability, self.confidence)
+
+    @property
+    def failures_allowed(self) -> int:
+        """Most failures in ``cases`` cases that still show the requirement (-1: none can)."""
+        return failures_allowed(self.cases, self.probability, self.confidence)
+
+    def pass_probability(self, failure_rate: float) -> float:
+        """Probability that a set failing at ``failure_rate`` holds on ``cases`` cases.
+
+        The binomial probability of at most :attr:`failures_allowed` failures: the power of
+        the verification. At ``failure_rate = 1 - probability`` it is at most
+        ``1 - confidence`` whatever the size (the bound's guarantee).
+        """
+        return float(stats.binom.cdf(self.failures_allowed, self.cases, failure_rate))
 
     def text(self) -> str:
         """``>= 0.9995 at 90 %``."""
@@ -135,8 +169,12 @@ class ClassResult:
     def line(self) -> str:
         """One printed line: n, failures, bound, requirement, verdict."""
         c = self.requirement.confidence
+        allowed = self.requirement.failures_allowed if (
+            self.n_cases == self.requirement.cases) else failures_allowed(
+            self.n_cases, self.requirement.probability, c)
         return (f"{self.name}: {self.n_passed}/{self.n_cases} within every limit, "
-                f"{self.n_failed} failed, {100 * c:g} % lower bound {self.lower_bound:.5f}, "
+                f"{self.n_failed} failed (at most {max(allowed, 0)} hold), "
+                f"{100 * c:g} % lower bound {self.lower_bound:.5f}, "
                 f"required {self.requirement.text()} -> {'holds' if self.holds else 'FAILS'}")
 
 
