@@ -3,7 +3,7 @@
 The search: CMA-ES over two gains (vertical.a_pr_m_s2, vertical.t_max_s), 48 candidates of 100
 search-stream cases each (seed 2043), from the paper set; its verification is cut to a few
 holdout cases against a lenient requirements file, since the figure is the search's rate (the
-``landings_per_s`` that ``tune`` prints: the search's landings over its wall time). Everything is
+rate ``tune`` prints in its search line: the search's landings over its wall time). Everything is
 written to a temporary directory.
 
 Run: .venv/bin/python benchmarks/tune.py [--repeat 3] [--workers 2]
@@ -12,7 +12,7 @@ Run: .venv/bin/python benchmarks/tune.py [--repeat 3] [--workers 2]
 from __future__ import annotations
 
 import argparse
-import json
+import re
 import statistics
 import subprocess
 import sys
@@ -22,6 +22,9 @@ from pathlib import Path
 from marsbrake import tomlio
 from marsbrake.sim.campaign.requirements import load_requirements
 
+SEARCH_RATE = re.compile(r"landings flown in [0-9.]+ s, ([0-9.]+) landings/s")
+"""The rate in ``tune``'s search line: ``search: 48 candidates ... 4800 landings flown in 40.3 s,
+120 landings/s``."""
 SEARCH = ["--params", "vertical.a_pr_m_s2,vertical.t_max_s", "--budget", "48", "--cases", "100",
           "--seed", "2043", "--verify-n", "8", "--verify-fault-n", "8", "--no-progress"]
 
@@ -46,8 +49,13 @@ def landings_per_s(workers: int) -> float:
             capture_output=True, text=True, cwd=tmp)
         if proc.returncode not in (0, 1):
             raise SystemExit(f"tune failed (exit {proc.returncode}): {proc.stderr.strip()}")
-        last = [line for line in proc.stdout.splitlines() if line.startswith("{")][-1]
-        return float(json.loads(last)["landings_per_s"])
+        # the search's own line, printed whether or not its set is exported (the export's JSON
+        # line is not: 8 lenient verification cases decide that by luck)
+        found = [m for line in proc.stdout.splitlines() if line.startswith("search: ")
+                 for m in [SEARCH_RATE.search(line)] if m]
+        if not found:
+            raise SystemExit(f"tune printed no search line: {proc.stdout.strip()[-300:]}")
+        return float(found[-1].group(1))
 
 
 def main(argv: list[str] | None = None) -> int:
