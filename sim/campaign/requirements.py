@@ -169,9 +169,7 @@ class ClassResult:
     def line(self) -> str:
         """One printed line: n, failures, bound, requirement, verdict."""
         c = self.requirement.confidence
-        allowed = self.requirement.failures_allowed if (
-            self.n_cases == self.requirement.cases) else failures_allowed(
-            self.n_cases, self.requirement.probability, c)
+        allowed = failures_allowed(self.n_cases, self.requirement.probability, c)
         return (f"{self.name}: {self.n_passed}/{self.n_cases} within every limit, "
                 f"{self.n_failed} failed (at most {max(allowed, 0)} hold), "
                 f"{100 * c:g} % lower bound {self.lower_bound:.5f}, "
